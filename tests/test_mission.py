@@ -78,6 +78,14 @@ def test_time_line_equals_engine_on_the_whole_mission(engine, tmp_path):
             for r in res.regions:
                 # chunked evaluation = one call on the whole mission (interpolation is per sample)
                 np.testing.assert_allclose(f[f"signal/{d.name}/{r}"][()], ref[d.name][r], rtol=1e-13, atol=0)
+    # maps: the spins of each period are added before binning (the pointing repeats every spin);
+    # hits exactly, means to round-off against binning every sample
+    pix = np.concatenate([pixel_of_pointing(ptg[d.name][:, 0], ptg[d.name][:, 1], NSIDE) for d in SCAN.detectors])
+    for r in res.regions:
+        want, hits = coadd(pix, np.concatenate([ref[d.name][r] for d in SCAN.detectors]), NSIDE)
+        np.testing.assert_array_equal(res.hits, hits)
+        seen = hits > 0
+        np.testing.assert_allclose(res.maps[r][seen], want[seen], rtol=1e-12, atol=0)
 
 
 def test_ring_set_reuse_equals_brute_force(engine, tmp_path):

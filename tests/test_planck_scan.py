@@ -190,6 +190,26 @@ def test_threads_and_chunk_boundaries_do_not_change_pointing():
     assert np.array_equal(whole, threaded) and np.array_equal(whole, pieces)
 
 
+def test_circle_copied_to_each_spin_equals_every_sample_computed(monkeypatch):
+    # phases repeat (300 samples per spin, 10 spins per period): pointing() computes each
+    # period's circle once and copies it; forcing the per-sample path must give the same bits
+    scan = _small(sample_rate=5.0)
+    det = scan.detectors[0]
+    assert scan.phases_repeat
+    k0, k1 = 1234, scan.n_samples - 77  # starts and ends inside a spin, spans period boundaries
+    n = k1 - k0
+    copied, pix_copied = np.empty((n, 3)), np.empty(n, dtype=np.int64)
+    scan.pointing(k0, k1, det, nthreads=2, out=copied, pixel_nside=16, pixel_out=pix_copied)
+    monkeypatch.setattr(PlanckScan, "phases_repeat", property(lambda self: False))
+    every, pix_every = np.empty((n, 3)), np.empty(n, dtype=np.int64)
+    scan.pointing(k0, k1, det, nthreads=2, out=every, pixel_nside=16, pixel_out=pix_every)
+    assert np.array_equal(copied, every) and np.array_equal(pix_copied, pix_every)
+    # the ranges HarmonicEngine.convolve_pointing(check=False) relies on
+    assert copied[:, 0].min() >= 0 and copied[:, 0].max() <= np.pi
+    assert copied[:, 1].min() >= 0 and copied[:, 1].max() <= 2 * np.pi
+    assert np.all(np.abs(copied[:, 2]) <= np.pi)
+
+
 def test_pixels_of_beam_centres():
     scan = _small()
     det = scan.detectors[0]

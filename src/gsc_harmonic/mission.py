@@ -78,6 +78,7 @@ from numpy.typing import NDArray
 
 from .config import MissionConfig, RunConfig, ScanConfig, config_to_dict, config_to_toml
 from .convolve.harmonic import HarmonicEngine
+from .hdf5_chunks import write_1d
 from .planck_scan import SECONDS_PER_DAY, Detector, PlanckScan
 
 log = logging.getLogger(__name__)
@@ -252,6 +253,9 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
     n_chunks = -(-n_periods // cp)
     nps = scan.samples_per_spin if rings else None
     nspp = scan.spins_per_period if rings else None
+    # a time line whose pointing repeats every spin (PlanckScan.pointing copies each period's
+    # circle to its spins; chunks hold whole periods): the maps bin one circle per period
+    spins = int(scan.spins_per_period) if (not rings and scan.phases_repeat) else None
     n_samples = scan.n_samples
     shape = (n_periods, nps) if rings else (n_samples,)
     tod_dtype = np.float64 if options.tod_precision == "float64" else np.float32
@@ -326,6 +330,11 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                        unit="sample", unit_scale=True, desc=f"mission ({layout})", leave=False)
         computed = 0
 
+        # two reused buffers (chunk c uses slot c % 2, so a prefetched chunk never overwrites the
+        # one being processed): a fresh ~100 MB array per chunk costs its page faults every time
+        buffers: dict[int, tuple[NDArray[np.float64], NDArray[np.int64]]] = {}
+        longest = n_det * int(np.max(np.diff(first[np.minimum(np.arange(n_chunks + 1) * cp, n_periods)])))
+
         def prepare(c: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
             """Pointing (all detectors, concatenated) and pixels of chunk c."""
             p0, p1 = c * cp, min((c + 1) * cp, n_periods)
@@ -333,8 +342,10 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                 ptg = np.concatenate([scan.ring_pointing(np.arange(p0, p1), d).reshape(-1, 3) for d in dets])
                 return ptg, pixel_of_pointing_fast(ptg, nside, nthreads)
             k0, k1 = int(first[p0]), int(first[p1])
-            ptg = np.empty((n_det * (k1 - k0), 3))
-            pix = np.empty(n_det * (k1 - k0), dtype=np.int64)
+            n = n_det * (k1 - k0)
+            if c % 2 not in buffers:
+                buffers[c % 2] = (np.empty((longest, 3)), np.empty(longest, dtype=np.int64))
+            ptg, pix = buffers[c % 2][0][:n], buffers[c % 2][1][:n]
             for i, d in enumerate(dets):
                 sl = slice(i * (k1 - k0), (i + 1) * (k1 - k0))
                 scan.pointing(k0, k1, d, nthreads=nthreads, out=ptg[sl], pixel_nside=nside, pixel_out=pix[sl])
@@ -343,6 +354,8 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
         # the next chunk's pointing is generated on a background thread while this chunk is
         # interpolated (numpy and ducc0 release the GIL); results do not depend on it
         pool = ThreadPoolExecutor(max_workers=1) if prefetch else None
+        writer = (ThreadPoolExecutor(max_workers=nthreads)
+                  if (options.write_tod or options.write_pointing) and nthreads > 1 else None)
         pending = None
         try:
             for c in range(done, n_chunks):
@@ -353,21 +366,30 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                 pending = pool.submit(prepare, c + 1) if (pool is not None and c + 1 < n_chunks) else None
                 weight = int(nspp) if rings else 1
                 t1 = time.perf_counter()
-                sig = engine.convolve_pointing(ptg)
+                sig = engine.convolve_pointing(ptg, check=False)  # PlanckScan pointing is in range by construction
                 t2 = time.perf_counter()
                 m = ptg.shape[0] // n_det
                 new = MissionState(state.sums.copy(), state.hits.copy(), state.stats.copy(), c + 1)
                 for i in range(n_det):
                     sl = slice(i * m, (i + 1) * m)
-                    h = np.bincount(pix[sl], minlength=npix)
+                    if spins is not None:
+                        # the time line's pixels repeat every spin: add the spins of each period
+                        # first, then bin one circle per period (the same sums, 1/spins of the binning)
+                        per_spin = (p1 - p0, spins, m // ((p1 - p0) * spins))
+                        bins = pix[sl].reshape(per_spin)[:, 0, :].ravel()
+                        h = spins * np.bincount(bins, minlength=npix)
+                    else:
+                        bins = pix[sl]
+                        h = np.bincount(bins, minlength=npix)
                     new.hits[i] += weight * h if weight != 1 else h
                     for j, r in enumerate(regs):
                         g = sig[r][sl]
-                        sm = np.bincount(pix[sl], weights=g, minlength=npix)
+                        folded = g if spins is None else g.reshape(per_spin).sum(1).ravel()
+                        sm = np.bincount(bins, weights=folded, minlength=npix)
                         new.sums[i, j] += weight * sm if weight != 1 else sm
                         new.stats[i, j, 0] = min(new.stats[i, j, 0], float(g.min()))
                         new.stats[i, j, 1] = max(new.stats[i, j, 1], float(g.max()))
-                        new.stats[i, j, 2] += weight * float(np.sum(g))
+                        new.stats[i, j, 2] += weight * float(np.sum(folded))
                         # einsum, not np.dot: a BLAS dot wakes OpenBLAS threads that then spin
                         # and slow the next interpolation down (measured here)
                         new.stats[i, j, 3] += weight * float(np.einsum("i,i->", g, g))
@@ -378,11 +400,17 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                     rs = (p1 - p0, nps) if rings else (m,)
                     if options.write_tod:
                         for r in regs:
-                            f[f"signal/{d.name}/{r}"][where] = sig[r][sl].reshape(rs).astype(tod_dtype, copy=False)
+                            if rings:
+                                f[f"signal/{d.name}/{r}"][where] = sig[r][sl].reshape(rs).astype(tod_dtype, copy=False)
+                            else:  # gzip of whole HDF5 chunks spread over the threads (same file)
+                                write_1d(f[f"signal/{d.name}/{r}"], k0, sig[r][sl], writer)
                     if options.write_pointing:
-                        for a, col in (("theta", 0), ("phi", 1), ("psi", 2)):
-                            f[f"pointing/{d.name}/{a}"][where] = ptg[sl, col].reshape(rs)
-                        f[f"pointing/{d.name}/pixel"][where] = pix[sl].reshape(rs)
+                        cols = [(a, ptg[sl, col]) for col, a in enumerate(("theta", "phi", "psi"))]
+                        for a, v in cols + [("pixel", pix[sl])]:
+                            if rings:
+                                f[f"pointing/{d.name}/{a}"][where] = v.reshape(rs)
+                            else:
+                                write_1d(f[f"pointing/{d.name}/{a}"], k0, v, writer)
                 t4 = time.perf_counter()
                 ns = (c + 1) % 2
                 f["state/sum"][ns] = new.sums
@@ -404,8 +432,9 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                         state.chunks_done, n_chunks, type(exc).__name__, path)
             raise
         finally:
-            if pool is not None:
-                pool.shutdown(wait=True, cancel_futures=True)
+            for ex in (pool, writer):
+                if ex is not None:
+                    ex.shutdown(wait=True, cancel_futures=True)
             if bar is not None:
                 bar.close()
         result = MissionResult(path=path, layout=layout, chunks_done=state.chunks_done, n_chunks=n_chunks,

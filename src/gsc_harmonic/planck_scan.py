@@ -49,7 +49,14 @@ then :func:`quaternion_to_pointing` gives the ducc0 (theta, phi, psi) directly,
 without 3x3 frames.  ``tests/test_planck_scan.py`` checks both against the
 frame construction of :mod:`gsc_harmonic.scanning` to 1e-9 rad.
 (``ducc0.misc.quat2ptg`` is not used: its quaternion convention differs from
-this one and it ran at ~5 M samples/s here.)
+this one and it ran at ~5 M samples/s here.)  When the phases repeat
+(:attr:`PlanckScan.phases_repeat`: stepped axis, whole samples per spin and
+whole spins per period) every spin of a period samples the same circle at the
+same phases, so :meth:`PlanckScan.pointing` computes the circle once per period
+and copies it to each spin: the same bits as computing every sample (the phase
+table is the same), at the cost of a memory copy.  The interpolation still
+sees, and computes, every sample; only ring-set reuse
+(:mod:`gsc_harmonic.mission`) also interpolates each circle once.
 
 Sources of the defaults
 -----------------------
@@ -200,6 +207,21 @@ def _quat_mul(p: NDArray, q: NDArray) -> NDArray:
 
 _BLOCK = 64
 _PIECE = 1 << 14
+
+
+def _tile_into(ring: NDArray, j0: int, out: NDArray) -> None:
+    """Fill ``out`` (n, ...) with ``ring[(j0 + t) % len(ring)]``, t = 0 ... n - 1 (block copies)."""
+    nps, n = ring.shape[0], out.shape[0]
+    pos = 0
+    if j0:
+        pos = min(n, nps - j0)
+        out[:pos] = ring[j0:j0 + pos]
+    full = (n - pos) // nps
+    if full:
+        out[pos:pos + full * nps].reshape((full,) + ring.shape)[...] = ring
+        pos += full * nps
+    if pos < n:
+        out[pos:] = ring[:n - pos]
 
 
 @functools.lru_cache(maxsize=16)
@@ -450,7 +472,9 @@ class PlanckScan:
         """ducc0 pointing (theta, phi, psi), radians, galactic, of samples k0 <= k < k1: (k1 - k0, 3) float64.
 
         Stepped axis: the quaternion path per period (fast; ``nthreads`` numpy
-        threads over sub-ranges).  Continuous axis: the frame path.  With
+        threads over sub-ranges); when the phases repeat, each period's circle is
+        computed once and copied to its spins (module docstring).  Continuous axis:
+        the frame path.  With
         ``pixel_nside`` and ``pixel_out`` (int64, (k1 - k0,)), also the RING pixel of
         each beam centre (``ducc0.healpix``, the same as ``healpy.ang2pix``), computed
         piece by piece while the pointing is in cache.
@@ -481,6 +505,31 @@ class PlanckScan:
         periods = np.arange(p_first, p_last + 1)
         a, b = self.period_quaternions(periods, detector)
         bounds = self.period_first_sample(np.arange(p_first, p_last + 2))
+        nthreads = int(nthreads) if nthreads else (os.cpu_count() or 1)
+        if self.phases_repeat:
+            # every spin of a period repeats the period's circle bit for bit: compute the circle
+            # once (the same arithmetic as ring_pointing) and copy it to each spin
+            nps = int(self.samples_per_spin)
+            c, sn = self._phase_table
+
+            def period_work(i: int) -> None:
+                lo, hi = max(int(bounds[i]), k0), min(int(bounds[i + 1]), k1)
+                if hi <= lo:
+                    return
+                ring = np.empty((nps, 3), dtype=np.float64)
+                self._fill(c, sn, a[i], b[i], ring)
+                j0 = (lo - int(bounds[i])) % nps
+                _tile_into(ring, j0, out[lo - k0:hi - k0])
+                if hb is not None:
+                    _tile_into(hb.ang2pix(ring[:, :2]), j0, pixel_out[lo - k0:hi - k0])
+
+            if nthreads <= 1 or len(periods) == 1:
+                for i in range(len(periods)):
+                    period_work(i)
+            else:
+                with ThreadPoolExecutor(max_workers=nthreads) as pool:
+                    list(pool.map(period_work, range(len(periods))))
+            return out
         # pieces of at most _PIECE samples, each inside one period: the ~10 temporaries of a piece
         # stay in cache (2**14 samples ran 2.5x faster than 2**17 here)
         pieces = []
@@ -496,7 +545,6 @@ class PlanckScan:
             if hb is not None:
                 hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0])
 
-        nthreads = int(nthreads) if nthreads else (os.cpu_count() or 1)
         if nthreads <= 1 or len(pieces) == 1:
             for piece in pieces:
                 work(piece)

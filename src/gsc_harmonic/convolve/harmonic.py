@@ -171,13 +171,20 @@ class HarmonicEngine:
         """ducc0 pointing (theta, phi, psi) of frames (..., 3, 3): shape (..., 3), radians."""
         return frames_to_euler(frames)
 
-    def convolve_pointing(self, ptg: NDArray[np.float64], progress: bool = False) -> dict[str, NDArray[np.float64]]:
-        """G_r (K) for pointings ``ptg`` (..., 3) = (theta, phi, psi) in radians, per region name."""
+    def convolve_pointing(self, ptg: NDArray[np.float64], progress: bool = False, *,
+                          check: bool = True) -> dict[str, NDArray[np.float64]]:
+        """G_r (K) for pointings ``ptg`` (..., 3) = (theta, phi, psi) in radians, per region name.
+
+        ``check=True`` rejects NaN/inf and theta outside [0, pi], and reduces phi into
+        [0, 2 pi] where needed (ducc0 asserts it).  ``check=False`` skips this (about 5 %
+        of an interpolation's time) for a caller whose pointing is in range by
+        construction, as :meth:`gsc_harmonic.planck_scan.PlanckScan.pointing`'s is.
+        """
         ptg = np.asarray(ptg, dtype=np.float64)
         if ptg.shape[-1] != 3:
             raise ValueError(f"pointing must have shape (..., 3), got {ptg.shape}")
         flat = ptg.reshape(-1, 3)
-        if flat.size:
+        if flat.size and check:
             # contiguous whole-array reductions (NaN propagates, inf shows): numpy's axis-0
             # reductions of an (N, 3) array cost ~20x more, as much as one region's interpolation
             if not (np.isfinite(flat.min()) and np.isfinite(flat.max())):
@@ -199,10 +206,11 @@ class HarmonicEngine:
             res = np.empty(flat.shape[0], dtype=np.float64)
             for a in range(0, flat.shape[0], self.chunk):
                 b = min(a + self.chunk, flat.shape[0])
-                res[a:b] = interp.interpol(np.ascontiguousarray(flat[a:b], dtype=dt))[0]
+                # the copy out of ducc0's result and the normalisation in one pass
+                np.divide(interp.interpol(np.ascontiguousarray(flat[a:b], dtype=dt))[0], self.norm, out=res[a:b],
+                          dtype=np.float64)
                 if bar is not None:
                     bar.update(b - a)
-            res /= self.norm
             out[region.name] = res.reshape(ptg.shape[:-1])
             self.timings[f"{region.name}/interpol_s"] = self.timings.get(f"{region.name}/interpol_s", 0.0) + \
                 time.perf_counter() - t0
