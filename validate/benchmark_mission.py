@@ -12,8 +12,10 @@ Parts (``--only`` picks some):
   generation, all regions' interpolation, pixels, running maps, HDF5) against the bare
   ``ducc0.totalconvolve.Interpolator.interpol`` calls of the same interpolators on the same
   pointings (time-ordered chunks of 1e6 samples), in the same process.  Target >= 0.8.
+  Maps only, and with float32 TOD (gzip, the time line's default).
 * ``year_off``: one detector (the paper's 30 GHz horn), ``--days`` of mission (default a
-  year = 1.0257e9 samples), three regions at the configuration's default lmax / kmax and
+  year = 1.0257e9 samples), three regions at the planner's per-region lmax / kmax for 1e-3
+  of each region's peak (``--settings configured``: the configuration's) and
   epsilon = 1e-5, ring-set reuse off: maps only, and with float32 TOD (``--tod``).  Wall time
   and peak RSS (``ru_maxrss``) in a fresh process per run.  Targets: <= 10 min, <= 8 GiB.
   With ``--days`` shorter than a year the year is extrapolated (labelled so) from the
@@ -49,7 +51,14 @@ def _rss_gib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
 
 
-def _cfg(days: float, *, reuse: bool, tod: str, nthreads: int = 0, chunk: int = 24, detectors: int = 1):
+#: per-region (lmax, kmax) of every run: set by main() from the planner (``--settings planner``,
+#: the issue's "lmax/kmax chosen by the planner for <= 1e-3 of each region's peak") or left to
+#: the configuration's engine.lmax / engine.kmax (``--settings configured``)
+SETTINGS: dict = {}
+
+
+def _cfg(days: float, *, reuse: bool, tod: str, nthreads: int = 0, chunk: int = 24, detectors: int = 1,
+         settings: dict | None = None):
     from gsc_harmonic.config import RunConfig, apply_overrides
 
     det = ["scan.detector_names=['lfi30_a']", "scan.detector_theta_b_deg=[5.62]",
@@ -58,7 +67,21 @@ def _cfg(days: float, *, reuse: bool, tod: str, nthreads: int = 0, chunk: int = 
              f"mission.ring_set_reuse={'true' if reuse else 'false'}",
              f"mission.write_tod={'false' if tod == 'none' else 'true'}",
              f"mission.tod_precision={'float64' if tod == 'none' else tod}", f"engine.nthreads={nthreads}", *det]
+    settings = SETTINGS if settings is None else settings
+    if settings:
+        items += [f"engine.lmax={list(settings['lmax'])}", f"engine.kmax={list(settings['kmax'])}"]
     return apply_overrides(RunConfig(), items)
+
+
+def planner_settings(target: float = 1e-3) -> dict:
+    """The planner's cheapest per-region (lmax, kmax) for ``target`` on the one-detector year, reuse off."""
+    from gsc_harmonic.planner import plan
+
+    p = plan(_cfg(YEAR_DAYS, reuse=False, tod="none", settings={}), target=target)
+    return {"source": f"planner, target {target:g} of each region's peak", "regions": [r.region for r in p.rows],
+            "lmax": [r.lmax for r in p.rows], "kmax": [r.kmax for r in p.rows],
+            "predicted_error": [r.predicted_error for r in p.rows],
+            "predicted_interpol_s_year": [r.interpol_s for r in p.rows]}
 
 
 def single(spec: dict) -> dict:
@@ -72,7 +95,7 @@ def single(spec: dict) -> dict:
     from gsc_harmonic.simulate import build_regions, build_sky, harmonic_settings
 
     cfg = _cfg(spec["days"], reuse=spec["reuse"], tod=spec["tod"], nthreads=spec.get("nthreads", 0),
-               chunk=spec.get("chunk", 24))
+               chunk=spec.get("chunk", 24), settings=spec.get("settings", {}))
     cfg = replace(cfg, mission=replace(cfg.mission, compression=spec.get("compression", cfg.mission.compression)))
     out = Path(spec["out"])
     out.mkdir(parents=True, exist_ok=True)
@@ -183,7 +206,9 @@ def main() -> None:
     ap.add_argument("--tod", nargs="+", default=["none", "float32"], choices=["none", "float32", "float64"],
                     help="TOD modes of the reuse-off runs ('none' = maps only)")
     ap.add_argument("--compression", default="auto", choices=["auto", "gzip", "lzf", "none"], help="TOD filter")
-    ap.add_argument("--ratio-days", type=float, default=1.0)
+    ap.add_argument("--settings", default="planner", choices=["planner", "configured"],
+                    help="per-region lmax/kmax: the planner's choice for 1e-3 (default) or the configuration's")
+    ap.add_argument("--ratio-days", type=float, default=2.0)
     ap.add_argument("--ratio-repeats", type=int, default=3)
     ap.add_argument("--thread-days", type=float, default=0.5)
     ap.add_argument("--lengths", type=float, nargs="+", default=[0.25, 0.5, 1.0])
@@ -209,6 +234,14 @@ def main() -> None:
         report["machine"]["loadavg_now"] = os.getloadavg()
         path.write_text(json.dumps(report, indent=2, default=float) + "\n")
 
+    if args.settings == "planner":
+        SETTINGS.update(planner_settings())
+    else:
+        base = _cfg(YEAR_DAYS, reuse=False, tod="none", settings={})
+        SETTINGS.update(source="configuration", lmax=[e.lmax for e in base.region_engines()],
+                        kmax=[e.kmax for e in base.region_engines()])
+    report["settings"] = dict(SETTINGS)
+    print(f"[settings] {SETTINGS['source']}: lmax {SETTINGS['lmax']}, kmax {SETTINGS['kmax']}", flush=True)
     try:
         if "ratio" in args.only:
             r = ratio(args.ratio_days, tmp, args.ratio_repeats)
@@ -221,7 +254,7 @@ def main() -> None:
                   f"(ratio {r['ratio_tod_float32_median']:.2f}); pointing alone "
                   f"{r['pointing_only_samples_per_s'] / 1e6:.1f} M/s", flush=True)
         if "year_on" in args.only:
-            r = _run_fresh(dict(days=args.days_on, reuse=True, tod="float64", out=str(tmp / "year_on"),
+            r = _run_fresh(dict(days=args.days_on, reuse=True, tod="float64", out=str(tmp / "year_on"), settings=SETTINGS,
                                 hint_days=YEAR_DAYS, compression=args.compression))
             r.update(_extrapolate(r, args.days_on))
             report["year_on"] = r
@@ -231,7 +264,7 @@ def main() -> None:
                   f"peak RSS {r['peak_rss_gib']:.2f} GiB, output {r['output_bytes'] / 2**20:.0f} MiB", flush=True)
         if "year_off" in args.only:
             for tod in args.tod:
-                r = _run_fresh(dict(days=args.days, reuse=False, tod=tod, out=str(tmp / f"year_off_{tod}"),
+                r = _run_fresh(dict(days=args.days, reuse=False, tod=tod, out=str(tmp / f"year_off_{tod}"), settings=SETTINGS,
                                     hint_days=YEAR_DAYS, compression=args.compression))
                 r.update(_extrapolate(r, args.days))
                 report[f"year_off_{tod}"] = r
@@ -246,7 +279,7 @@ def main() -> None:
         if "threads" in args.only:
             report["threads"] = {}
             for nt in (1, 2):
-                r = _run_fresh(dict(days=args.thread_days, reuse=False, tod="none", nthreads=nt,
+                r = _run_fresh(dict(days=args.thread_days, reuse=False, tod="none", nthreads=nt, settings=SETTINGS,
                                     out=str(tmp / f"threads_{nt}"), hint_days=YEAR_DAYS))
                 report["threads"][nt] = r
                 save()
@@ -255,7 +288,7 @@ def main() -> None:
         if "length" in args.only:
             report["length"] = {}
             for d in args.lengths:
-                r = _run_fresh(dict(days=d, reuse=False, tod="float32", out=str(tmp / f"length_{d}"),
+                r = _run_fresh(dict(days=d, reuse=False, tod="float32", out=str(tmp / f"length_{d}"), settings=SETTINGS,
                                     hint_days=YEAR_DAYS, compression=args.compression))
                 report["length"][d] = r
                 save()

@@ -198,7 +198,9 @@ def _check_memory(cfg) -> None:
     from .simulate import harmonic_settings
 
     if cfg.scan.preset == "planck":  # the engine's npoints hint is the mission's sample count
-        n = int(cfg.scan.mission_days * 86400.0 * cfg.scan.sample_rate_hz)
+        from .mission import mission_npoints, planck_scan_from_config
+
+        n = mission_npoints(planck_scan_from_config(cfg.scan), cfg.mission.ring_set_reuse)
     else:
         n = cfg.scan.n_spin * cfg.scan.n_samples
     need = {name: interpolator_memory_bytes(s.lmax, s.kmax, s.epsilon, s.precision, npoints=max(n, 1))

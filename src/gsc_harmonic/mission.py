@@ -83,7 +83,7 @@ from .planck_scan import SECONDS_PER_DAY, Detector, PlanckScan
 
 log = logging.getLogger(__name__)
 
-__all__ = ["planck_scan_from_config", "stream_mission", "run_mission", "MissionResult", "MissionState",
+__all__ = ["planck_scan_from_config", "mission_npoints", "pilot_pointing", "stream_mission", "run_mission", "MissionResult", "MissionState",
            "expand_ring_set", "read_signal", "read_maps", "pixel_of_pointing_fast",
            "MISSION_FILE", "PARTIAL_FILE", "FORMAT"]
 
@@ -107,6 +107,28 @@ def planck_scan_from_config(scan: ScanConfig) -> PlanckScan:
         lambda0=np.radians(scan.lambda0_deg), beta=np.radians(scan.precession_beta_deg),
         precession_period=scan.precession_period_days * SECONDS_PER_DAY, axis_motion=scan.axis_motion,
         mission_duration=scan.mission_days * SECONDS_PER_DAY, detectors=dets)
+
+
+def mission_npoints(scan: PlanckScan, ring_set_reuse: bool) -> int:
+    """Pointings each region's interpolator evaluates over the whole mission (all detectors).
+
+    With ring-set reuse (and phases that repeat) one circle per period and detector,
+    otherwise every sample: the ``npoints`` hint the engine is built with.
+    """
+    rings = bool(ring_set_reuse and scan.phases_repeat)
+    per_det = scan.n_periods * int(scan.samples_per_spin) if rings else scan.n_samples
+    return len(scan.detectors) * per_det
+
+
+def pilot_pointing(scan: PlanckScan, n_samples: int = 20_000) -> NDArray[np.float64]:
+    """About ``n_samples`` pointings (n, 3) of the mission: one whole circle from evenly spread periods, per detector."""
+    spin = max(1, int(math.ceil(scan.samples_per_spin_float)))
+    n_circles = max(1, min(scan.n_periods, int(round(n_samples / (spin * len(scan.detectors))))))
+    periods = np.unique(np.linspace(0, scan.n_periods - 1, n_circles).round().astype(np.int64))
+    first = scan.period_first_sample(periods)
+    last = scan.period_first_sample(periods + 1)
+    out = [scan.pointing(int(a), int(min(a + spin, b)), d) for d in scan.detectors for a, b in zip(first, last)]
+    return np.concatenate(out)
 
 
 def pixel_of_pointing_fast(ptg: NDArray[np.float64], nside: int, nthreads: int = 1) -> NDArray[np.int64]:
@@ -599,8 +621,7 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
     else:
         if not resume and final.exists():
             final.unlink()
-        rings = cfg.mission.ring_set_reuse and scan.phases_repeat
-        per_region = len(scan.detectors) * (scan.n_periods * scan.samples_per_spin if rings else scan.n_samples)
+        per_region = mission_npoints(scan, cfg.mission.ring_set_reuse)
         t0 = time.perf_counter()
         engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), norm=norm, npoints=per_region)
         timings["engine_setup_s"] = time.perf_counter() - t0

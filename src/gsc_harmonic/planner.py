@@ -532,13 +532,13 @@ def choose_region(model: AccuracyModel, name: str, target: float, *, epsilon: fl
     return None
 
 
-def _pilot_peaks(sky: Sky, regions: Sequence[Region], frames: NDArray[np.float64], norm: float, lmax: int,
+def _pilot_peaks(sky: Sky, regions: Sequence[Region], ptg: NDArray[np.float64], norm: float, lmax: int,
                  nthreads: int) -> dict[str, float]:
-    """Peak |G_r| (K) on ``frames`` from a cheap harmonic run (lmax <= 256, kmax <= 8, epsilon 1e-4)."""
+    """Peak |G_r| (K) at pointings ``ptg`` (n, 3) from a cheap harmonic run (lmax <= 256, kmax <= 8, eps 1e-4)."""
     lp = min(int(lmax), 256)
     st = HarmonicSettings(lmax=lp, kmax=min(8, lp), epsilon=1e-4, nthreads=nthreads)
-    eng = HarmonicEngine(sky, regions, st, norm=norm, npoints=int(np.prod(frames.shape[:-2])))
-    out = eng.convolve(frames)
+    eng = HarmonicEngine(sky, regions, st, norm=norm, npoints=int(ptg.shape[0]))
+    out = eng.convolve_pointing(ptg)
     return {k: float(np.max(np.abs(v))) for k, v in out.items()}
 
 
@@ -556,8 +556,9 @@ def plan(cfg: RunConfig, n_samples: int | None = None, target: float = 1e-3,
         The run (pattern, regions, sky, scan; ``engine`` gives epsilon, precision, nthreads and
         the configured lmax/kmax, planned alongside the chosen ones).
     n_samples : int, optional
-        Samples to interpolate (default: the scan's ``n_spin x n_samples``); also the ``npoints``
-        hint, as :func:`~gsc_harmonic.simulate.compute_signals` passes it.
+        Samples to interpolate (default: the scan's ``n_spin x n_samples``; for ``scan.preset =
+        "planck"`` the mission's pointings, :func:`~gsc_harmonic.mission.mission_npoints`); also
+        the ``npoints`` hint, as :func:`~gsc_harmonic.simulate.compute_signals` passes it.
     target : float
         Required maximum error of each region relative to its peak |G_r| on the scan.
     memory_limit_bytes : int, optional
@@ -570,7 +571,8 @@ def plan(cfg: RunConfig, n_samples: int | None = None, target: float = 1e-3,
         Generous expansion the accuracy model is computed at (default: the sky's band limit and
         min(lmax_ref, 256)).
     pilot_samples : int
-        About how many samples of the scan (whole rings) the pilot run for the peaks uses.
+        About how many samples of the scan (whole rings; for a mission whole circles of evenly
+        spread pointing periods, every detector) the pilot run for the peaks uses.
     regions, sky, peaks : optional
         Pre-built regions and sky (default: from ``cfg``) and peak |G_r| in K (default: the pilot run).
     model : AccuracyModel, optional
@@ -588,8 +590,22 @@ def plan(cfg: RunConfig, n_samples: int | None = None, target: float = 1e-3,
     rates = DEFAULT_RATES if rates is None else rates
     if not (0.0 < target < 1.0):
         raise ValueError(f"plan: target = {target!r} must be in (0, 1) (a fraction of each region's peak |G_r|)")
-    geom = scan_geometry(cfg.scan)
-    n_samples = geom.n_total if n_samples is None else int(n_samples)
+    if cfg.scan.preset == "planck":  # the mission: every pointing the interpolators will see
+        from .mission import mission_npoints, pilot_pointing, planck_scan_from_config
+
+        mission = planck_scan_from_config(cfg.scan)
+        total = mission_npoints(mission, cfg.mission.ring_set_reuse)
+
+        def pilot() -> NDArray[np.float64]:
+            return pilot_pointing(mission, pilot_samples)
+    else:
+        geom = scan_geometry(cfg.scan)
+        total = geom.n_total
+
+        def pilot() -> NDArray[np.float64]:
+            step = max(1, int(round(geom.n_spin * geom.n_samples / max(pilot_samples, 1))))
+            return HarmonicEngine.pointing(geom.beam_frames(slice(None, None, step), coord="G"))
+    n_samples = total if n_samples is None else int(n_samples)
     if n_samples < 1:
         raise ValueError(f"plan: n_samples = {n_samples!r} must be >= 1")
     regions = build_regions(cfg.beam) if regions is None else list(regions)
@@ -607,9 +623,7 @@ def plan(cfg: RunConfig, n_samples: int | None = None, target: float = 1e-3,
         timings["beam_alm_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         if peaks is None:
-            step = max(1, int(round(geom.n_spin * geom.n_samples / max(pilot_samples, 1))))
-            frames = geom.beam_frames(slice(None, None, step), coord="G")
-            peaks = _pilot_peaks(sky, regions, frames, norm, lmax_ref, nthreads)
+            peaks = _pilot_peaks(sky, regions, pilot().reshape(-1, 3), norm, lmax_ref, nthreads)
         timings["pilot_s"] = time.perf_counter() - t0
         model = AccuracyModel(sky.alm(lmax_ref), beam_alm, norm, peaks, lmax_ref, kmax_ref)
     else:
