@@ -3,6 +3,7 @@
 Needs mpi4py and an MPI launcher (CI installs ``mpi4py`` and ``mpich`` from PyPI);
 skipped, with the reason shown, otherwise.
 """
+import json
 import os
 import shutil
 import subprocess
@@ -56,3 +57,37 @@ def test_mpirun_two_ranks_matches_serial(tmp_path):
     for i in range(4):
         np.testing.assert_allclose(hp.read_map(par / "maps.fits", field=i), hp.read_map(ser / "maps.fits", field=i),
                                    rtol=1e-12)
+
+
+MISSION = ["--set", "scan.preset=\"planck\"", "--set", "scan.sample_rate_hz=1.0", "--set", "scan.pointing_period_s=600.0",
+           "--set", f"scan.mission_days={7 * 600 / 86400!r}", "--set", "mission.chunk_periods=2",
+           "--set", "beam.pattern=\"schematic\"", "--set", "sky.nside=16", "--set", "engine.lmax=[16,16,16]",
+           "--set", "engine.kmax=[2,4,4]", "--set", "output.nside=8", "--set", "engine.nthreads=1"]
+
+
+@pytest.mark.parametrize("reuse", ["false", "true"])
+def test_mpirun_two_ranks_mission_matches_serial(tmp_path, reuse):
+    # 7 periods in 4 chunks: rank 0 computes chunks 0 and 2, rank 1 chunks 1 and 3; rank 0 commits
+    # them in order, so every dataset is the serial run's bit for bit
+    mpiexec = _launcher()
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    args = [*MISSION, "--set", f"mission.ring_set_reuse={reuse}", "--set", "mission.write_pointing=true"]
+    par, ser = tmp_path / "mpi", tmp_path / "serial"
+    r = subprocess.run([mpiexec, "-n", "2", *_cli(), "-q", "run", "--out", str(par), *args], env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([*_cli(), "-q", "run", "--out", str(ser), *args], env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert not (par / "mission.partial.h5").exists()
+    assert json.loads((par / "summary.json").read_text())["mpi_ranks"] == 2
+    assert json.loads((ser / "summary.json").read_text())["mpi_ranks"] == 1
+    names = []
+    with h5py.File(par / "mission.h5") as a, h5py.File(ser / "mission.h5") as b:
+        assert a.attrs["complete"] and a.attrs["chunks_done"] == a.attrs["n_chunks"] == 4
+        b.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+        assert "signal/lfi30_b/far" in names and "maps/coadd/main" in names and "pointing/lfi30_a/pixel" in names
+        for n in names:
+            np.testing.assert_array_equal(a[n][()], b[n][()], err_msg=n)
+    for i in range(4):
+        np.testing.assert_array_equal(hp.read_map(par / "maps.fits", field=i), hp.read_map(ser / "maps.fits", field=i))

@@ -141,3 +141,26 @@ def test_measure_rates_fits_a_usable_model():
     small_s = predict_times(64, 8, 1e-5, 10**6, npoints=10**6, nthreads=2)
     big_s = predict_times(383, 64, 1e-5, 10**6, npoints=10**6, nthreads=2)
     assert big_s[0] > 10 * small_s[0] and big_s[1] >= small_s[1] > 0
+
+
+def test_mission_plan_counts_the_missions_pointings(small):
+    # scan.preset = "planck": the plan's sample count (time and npoints hint) is every pointing the
+    # interpolators will see, and the pilot peaks come from the mission's own circles
+    from gsc_harmonic.config import apply_overrides
+    from gsc_harmonic.mission import mission_npoints, pilot_pointing, planck_scan_from_config
+    from gsc_harmonic.planner import MISSION_RATES
+
+    regions, sky, _ = small
+    base = ["scan.preset=planck", f"scan.mission_days={10 * 600 / 86400!r}", "scan.sample_rate_hz=1.0",
+            "scan.pointing_period_s=600.0"]
+    for reuse, per_det in (("false", 10 * 600), ("true", 10 * 60)):  # 60 samples per spin, 10 spins per period
+        cfg = apply_overrides(SMALL, base + [f"mission.ring_set_reuse={reuse}"])
+        scan = planck_scan_from_config(cfg.scan)
+        assert mission_npoints(scan, reuse == "true") == 2 * per_det  # the two default horns
+        p = plan(cfg, target=1e-3, regions=regions, sky=sky, pilot_samples=600)
+        assert p.n_samples == 2 * per_det and p.rates is MISSION_RATES
+    # pilot: whole circles (60 samples) of evenly spread periods, both detectors
+    ptg = pilot_pointing(scan, 600)
+    assert ptg.shape == (2 * 5 * 60, 3)
+    np.testing.assert_array_equal(ptg[:60], scan.pointing(0, 60, scan.detectors[0]))
+    np.testing.assert_array_equal(ptg[-60:], scan.pointing(9 * 600, 9 * 600 + 60, scan.detectors[1]))

@@ -3,6 +3,8 @@
 1. ``--rates``: time Interpolator set-up and interpolation on this machine
    (:func:`gsc_harmonic.planner.measure_rates`), print measured vs fitted times and the
    ``Rates(...)`` literal to paste into ``planner.DEFAULT_RATES`` (with the date/machine comment).
+   ``--rates-mission``: the same on the planck-preset time line's pointings with a year's
+   ``npoints`` hint, for ``planner.MISSION_RATES``.
 2. ``--memory``: predicted cube bytes vs the resident-set growth of real Interpolators.
 3. ``--accuracy``: plan the configuration, then on a subset of the scan (every k-th ring)
    compare, per region, the predicted errors (estimate, rms, bound) of the chosen, the
@@ -36,10 +38,12 @@ def _rss_bytes() -> int:
         return int(fh.read().split()[1]) * 4096
 
 
-def do_rates(out: dict) -> None:
+def do_rates(out: dict, ordering: str = "rings") -> None:
     table: list = []
     t0 = time.perf_counter()
-    rates = measure_rates(table=table, repeats=2)
+    # a mission's interpolators are built with a year's npoints hint (ducc0 sizes its cube from it)
+    hint = 1_025_700_000 if ordering == "mission" else None
+    rates = measure_rates(table=table, repeats=2, ordering=ordering, npoints=hint)
     print(f"\n== cost model ({time.perf_counter() - t0:.0f} s) ==")
     print(f"{'lmax':>5s} {'kmax':>5s} {'eps':>6s} {'cube (psi,th,ph)':>18s} {'setup s':>8s} {'fit':>7s} "
           f"{'ns/sample':>10s} {'fit':>7s}")
@@ -47,9 +51,11 @@ def do_rates(out: dict) -> None:
         print(f"{r['lmax']:5d} {r['kmax']:5d} {r['epsilon']:6.0e} {str(r['cube']):>18s} {r['setup_s']:8.3f} "
               f"{r['setup_fit_s']:7.3f} {r['interp_s_per_sample'] * 1e9:10.0f} "
               f"{r['interp_fit_s_per_sample'] * 1e9:7.0f}")
-    print("\npaste into planner.py:\nDEFAULT_RATES = " + repr(rates))
-    out["rates"] = dataclasses.asdict(rates)
-    out["rates_table"] = table
+    name = "MISSION_RATES" if ordering == "mission" else "DEFAULT_RATES"
+    print(f"\npaste into planner.py:\n{name} = " + repr(rates))
+    key = "mission_rates" if ordering == "mission" else "rates"
+    out[key] = dataclasses.asdict(rates)
+    out[key + "_table"] = table
 
 
 def do_memory(out: dict) -> None:
@@ -156,6 +162,8 @@ def main() -> None:
     ap.add_argument("config", nargs="?", default=None, help="TOML config (default: the paper's case)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], help="section.key=value")
     ap.add_argument("--rates", action="store_true", help="re-measure the cost model")
+    ap.add_argument("--rates-mission", action="store_true",
+                    help="re-measure the cost model on planck-mission-ordered pointings (MISSION_RATES)")
     ap.add_argument("--memory", action="store_true", help="predicted vs allocated cube memory")
     ap.add_argument("--accuracy", action="store_true", help="predicted vs measured errors")
     ap.add_argument("--target", type=float, default=1e-3)
@@ -172,6 +180,8 @@ def main() -> None:
     out: dict = {}
     if args.rates:
         do_rates(out)
+    if args.rates_mission:
+        do_rates(out, "mission")
     if args.memory:
         do_memory(out)
     if args.accuracy:

@@ -159,19 +159,29 @@ def _run_mission(args, cfg, out: str) -> int:
         raise ValueError("scan.preset = \"planck\" runs use the harmonic engine only (the direct sum of "
                          "~1e9 samples is not affordable)")
     _check_memory(cfg)
-    if args.resume:
-        Path(out).mkdir(parents=True, exist_ok=True)
-    else:
-        try:
-            prepare_output_dir(out, overwrite=args.overwrite or cfg.output.overwrite)
-        except FileExistsError as exc:
-            raise FileExistsError(f"{exc} (or pass --overwrite, or --resume to continue it)") from None
+    comm = _mpi_comm()  # chunks split over the ranks; rank 0 writes every file
+    rank = 0 if comm is None else comm.Get_rank()
+    error = None
+    if rank == 0:
+        if args.resume:
+            Path(out).mkdir(parents=True, exist_ok=True)
+        else:
+            try:
+                prepare_output_dir(out, overwrite=args.overwrite or cfg.output.overwrite)
+            except FileExistsError as exc:
+                error = f"{exc} (or pass --overwrite, or --resume to continue it)"
+    if comm is not None:
+        error = comm.bcast(error, root=0)
+    if error:
+        raise FileExistsError(error)
     t0 = time.perf_counter()
     try:
-        res = run_mission(cfg, out, resume=args.resume, progress=not args.quiet)
+        res = run_mission(cfg, out, resume=args.resume, progress=not args.quiet and rank == 0, comm=comm)
     except KeyboardInterrupt:
         print("gsc-harmonic: interrupted; completed chunks are kept: rerun with --resume", file=sys.stderr)
         return 130
+    if res is None:  # an MPI worker
+        return 0
     if not args.quiet:
         print(f"wrote {out}/ (mission, {res.samples} samples, {res.layout}, {time.perf_counter() - t0:.1f} s)")
     return 0

@@ -219,7 +219,7 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                    options: MissionConfig = MissionConfig(), nside: int = 32, resume: bool = False,
                    progress: bool = True, nthreads: int = 0, attrs: Mapping[str, Any] | None = None,
                    identity: str | None = None, prefetch: bool = False,
-                   on_chunk: Callable[[int, int], None] | None = None) -> MissionResult:
+                   on_chunk: Callable[[int, int], None] | None = None, comm: Any = None) -> MissionResult | None:
     """Stream a mission into the HDF5 file ``path`` (written in place; the module docstring has its layout).
 
     Parameters
@@ -249,10 +249,17 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
     on_chunk : callable, optional
         ``on_chunk(chunks_done, n_chunks)`` after each committed chunk (an exception
         raised there interrupts the run and leaves a resumable file).
+    comm : mpi4py communicator, optional
+        MPI scale-out: rank r computes chunks c with ``c % size == r`` (with its own
+        ``engine``, built once) and sends each chunk's signals and map increments to rank
+        0, which alone opens ``path`` and commits the chunks in order, exactly as a serial
+        run does (the same file, bit for bit).  Every rank calls this with the same
+        arguments.  A failing rank makes ``mpirun`` stop the others; ``resume`` then
+        continues from the last committed chunk.
 
     Returns
     -------
-    MissionResult
+    MissionResult on rank 0 (or without ``comm``); None on the other ranks.
     """
     import h5py
     import healpy as hp
@@ -333,89 +340,139 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
         f.attrs["complete"] = False
         f.flush()
 
-    timings = {k: 0.0 for k in ("pointing_s", "interpol_s", "maps_s", "write_s", "commit_s")}
+    timings = {k: 0.0 for k in ("pointing_s", "interpol_s", "maps_s", "write_s", "commit_s", "wait_s")}
+    size = 1 if comm is None else int(comm.Get_size())
+    rank = 0 if comm is None else int(comm.Get_rank())
+    first = scan.period_first_sample(np.arange(n_periods + 1))
+    weight = int(nspp) if rings else 1
+    # two reused buffers (a rank's i-th chunk uses slot i % 2, so a prefetched chunk never overwrites
+    # the one being processed): a fresh ~100 MB array per chunk costs its page faults every time
+    buffers: dict[int, tuple[NDArray[np.float64], NDArray[np.int64]]] = {}
+    longest = n_det * int(np.max(np.diff(first[np.minimum(np.arange(n_chunks + 1) * cp, n_periods)])))
+
+    def prepare(c: int, slot: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Pointing (all detectors, concatenated) and pixels of chunk c."""
+        p0, p1 = c * cp, min((c + 1) * cp, n_periods)
+        if rings:
+            ptg = np.concatenate([scan.ring_pointing(np.arange(p0, p1), d).reshape(-1, 3) for d in dets])
+            return ptg, pixel_of_pointing_fast(ptg, nside, nthreads)
+        k0, k1 = int(first[p0]), int(first[p1])
+        n = n_det * (k1 - k0)
+        if slot not in buffers:
+            buffers[slot] = (np.empty((longest, 3)), np.empty(longest, dtype=np.int64))
+        ptg, pix = buffers[slot][0][:n], buffers[slot][1][:n]
+        for i, d in enumerate(dets):
+            sl = slice(i * (k1 - k0), (i + 1) * (k1 - k0))
+            scan.pointing(k0, k1, d, nthreads=nthreads, out=ptg[sl], pixel_nside=nside, pixel_out=pix[sl])
+        return ptg, pix
+
+    def reduce(c: int, ptg: NDArray, pix: NDArray, sig: dict[str, NDArray]) -> dict[str, Any]:
+        """What chunk c adds to the running sums (weighted), and what it writes."""
+        p0, p1 = c * cp, min((c + 1) * cp, n_periods)
+        m = ptg.shape[0] // n_det
+        hits = np.zeros((n_det, npix), dtype=np.int64)
+        sums = np.zeros((n_det, n_reg, npix))
+        stats = np.zeros((n_det, n_reg, 4))
+        for i in range(n_det):
+            sl = slice(i * m, (i + 1) * m)
+            if spins is not None:
+                # the time line's pixels repeat every spin: add the spins of each period
+                # first, then bin one circle per period (the same sums, 1/spins of the binning)
+                per_spin = (p1 - p0, spins, m // ((p1 - p0) * spins))
+                bins = pix[sl].reshape(per_spin)[:, 0, :].ravel()
+                h = spins * np.bincount(bins, minlength=npix)
+            else:
+                bins = pix[sl]
+                h = np.bincount(bins, minlength=npix)
+            hits[i] = weight * h if weight != 1 else h
+            for j, r in enumerate(regs):
+                g = sig[r][sl]
+                folded = g if spins is None else g.reshape(per_spin).sum(1).ravel()
+                sm = np.bincount(bins, weights=folded, minlength=npix)
+                sums[i, j] = weight * sm if weight != 1 else sm
+                # einsum, not np.dot: a BLAS dot wakes OpenBLAS threads that then spin
+                # and slow the next interpolation down (measured here)
+                stats[i, j] = (float(g.min()), float(g.max()), weight * float(np.sum(folded)),
+                               weight * float(np.einsum("i,i->", g, g)))
+        return dict(hits=hits, sums=sums, stats=stats, computed=int(ptg.shape[0]),
+                    sig=sig if options.write_tod else None,
+                    ptg=ptg if options.write_pointing else None, pix=pix if options.write_pointing else None)
+
+    def computed_chunks(chunks: list[int]):
+        """(c, chunk) for this rank's chunks, in order; the next pointing prefetched if asked."""
+        pool = ThreadPoolExecutor(max_workers=1) if prefetch else None
+        pending = None
+        try:
+            for idx, c in enumerate(chunks):
+                t0 = time.perf_counter()
+                ptg, pix = pending.result() if pending is not None else prepare(c, idx % 2)
+                pending = (pool.submit(prepare, chunks[idx + 1], (idx + 1) % 2)
+                           if (pool is not None and idx + 1 < len(chunks)) else None)
+                t1 = time.perf_counter()
+                sig = engine.convolve_pointing(ptg, check=False)  # PlanckScan pointing is in range by construction
+                t2 = time.perf_counter()
+                chunk = reduce(c, ptg, pix, sig)
+                t3 = time.perf_counter()
+                chunk["times"] = (t1 - t0, t2 - t1, t3 - t2)
+                yield c, chunk
+        finally:
+            if pool is not None:
+                pool.shutdown(wait=True, cancel_futures=True)
+
+    if rank != 0:  # an MPI worker: compute chunks c with c % size == rank and send them to rank 0
+        done, error = comm.bcast(None, root=0)
+        if error is not None:
+            raise ValueError(f"rank 0 could not open the mission file: {error}")
+        for c, chunk in computed_chunks([c for c in range(done, n_chunks) if c % size == rank]):
+            comm.send(chunk, dest=0, tag=c)
+        return None
+
     resuming = resume and path.exists()
     mode = "r+" if resuming else "w"
-    with h5py.File(path, mode, track_order=True, rdcc_nbytes=64 << 20, rdcc_nslots=100_003) as f:
-        if resuming:
-            _check_resumable(f, path, identity)
-        else:
-            create(f)
+    try:
+        f = h5py.File(path, mode, track_order=True, rdcc_nbytes=64 << 20, rdcc_nslots=100_003)
+        try:
+            if resuming:
+                _check_resumable(f, path, identity)
+            else:
+                create(f)
+        except BaseException:
+            f.close()
+            raise
+    except Exception as exc:
+        if comm is not None:
+            comm.bcast((0, str(exc)), root=0)
+        raise
+    with f:
         done = int(f.attrs["chunks_done"])
+        if comm is not None:
+            comm.bcast((done, None), root=0)
         slot = done % 2
         state = MissionState(f["state/sum"][slot], f["state/hits"][slot], f["state/stats"][slot], done)
-        first = scan.period_first_sample(np.arange(n_periods + 1))
         bar = None
         if progress and done < n_chunks:
             from tqdm.auto import tqdm
             bar = tqdm(total=n_det * n_samples, initial=n_det * int(first[min(done * cp, n_periods)]),
                        unit="sample", unit_scale=True, desc=f"mission ({layout})", leave=False)
         computed = 0
-
-        # two reused buffers (chunk c uses slot c % 2, so a prefetched chunk never overwrites the
-        # one being processed): a fresh ~100 MB array per chunk costs its page faults every time
-        buffers: dict[int, tuple[NDArray[np.float64], NDArray[np.int64]]] = {}
-        longest = n_det * int(np.max(np.diff(first[np.minimum(np.arange(n_chunks + 1) * cp, n_periods)])))
-
-        def prepare(c: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-            """Pointing (all detectors, concatenated) and pixels of chunk c."""
-            p0, p1 = c * cp, min((c + 1) * cp, n_periods)
-            if rings:
-                ptg = np.concatenate([scan.ring_pointing(np.arange(p0, p1), d).reshape(-1, 3) for d in dets])
-                return ptg, pixel_of_pointing_fast(ptg, nside, nthreads)
-            k0, k1 = int(first[p0]), int(first[p1])
-            n = n_det * (k1 - k0)
-            if c % 2 not in buffers:
-                buffers[c % 2] = (np.empty((longest, 3)), np.empty(longest, dtype=np.int64))
-            ptg, pix = buffers[c % 2][0][:n], buffers[c % 2][1][:n]
-            for i, d in enumerate(dets):
-                sl = slice(i * (k1 - k0), (i + 1) * (k1 - k0))
-                scan.pointing(k0, k1, d, nthreads=nthreads, out=ptg[sl], pixel_nside=nside, pixel_out=pix[sl])
-            return ptg, pix
-
-        # the next chunk's pointing is generated on a background thread while this chunk is
-        # interpolated (numpy and ducc0 release the GIL); results do not depend on it
-        pool = ThreadPoolExecutor(max_workers=1) if prefetch else None
         writer = (ThreadPoolExecutor(max_workers=nthreads)
                   if (options.write_tod or options.write_pointing) and nthreads > 1 else None)
-        pending = None
+        own = computed_chunks([c for c in range(done, n_chunks) if c % size == 0])
         try:
             for c in range(done, n_chunks):
                 p0, p1 = c * cp, min((c + 1) * cp, n_periods)
                 k0, k1 = int(first[p0]), int(first[p1])
-                t0 = time.perf_counter()
-                ptg, pix = (pending.result() if pending is not None else prepare(c))
-                pending = pool.submit(prepare, c + 1) if (pool is not None and c + 1 < n_chunks) else None
-                weight = int(nspp) if rings else 1
-                t1 = time.perf_counter()
-                sig = engine.convolve_pointing(ptg, check=False)  # PlanckScan pointing is in range by construction
-                t2 = time.perf_counter()
-                m = ptg.shape[0] // n_det
-                new = MissionState(state.sums.copy(), state.hits.copy(), state.stats.copy(), c + 1)
-                for i in range(n_det):
-                    sl = slice(i * m, (i + 1) * m)
-                    if spins is not None:
-                        # the time line's pixels repeat every spin: add the spins of each period
-                        # first, then bin one circle per period (the same sums, 1/spins of the binning)
-                        per_spin = (p1 - p0, spins, m // ((p1 - p0) * spins))
-                        bins = pix[sl].reshape(per_spin)[:, 0, :].ravel()
-                        h = spins * np.bincount(bins, minlength=npix)
-                    else:
-                        bins = pix[sl]
-                        h = np.bincount(bins, minlength=npix)
-                    new.hits[i] += weight * h if weight != 1 else h
-                    for j, r in enumerate(regs):
-                        g = sig[r][sl]
-                        folded = g if spins is None else g.reshape(per_spin).sum(1).ravel()
-                        sm = np.bincount(bins, weights=folded, minlength=npix)
-                        new.sums[i, j] += weight * sm if weight != 1 else sm
-                        new.stats[i, j, 0] = min(new.stats[i, j, 0], float(g.min()))
-                        new.stats[i, j, 1] = max(new.stats[i, j, 1], float(g.max()))
-                        new.stats[i, j, 2] += weight * float(np.sum(folded))
-                        # einsum, not np.dot: a BLAS dot wakes OpenBLAS threads that then spin
-                        # and slow the next interpolation down (measured here)
-                        new.stats[i, j, 3] += weight * float(np.einsum("i,i->", g, g))
+                if c % size == 0:
+                    c_own, chunk = next(own)
+                    assert c_own == c
+                else:  # rank c % size computed it; commits stay in chunk order, so the file is the serial one
+                    t0 = time.perf_counter()
+                    chunk = comm.recv(source=c % size, tag=c)
+                    timings["wait_s"] += time.perf_counter() - t0
+                    chunk["times"] = (0.0, 0.0, 0.0)
                 t3 = time.perf_counter()
+                sig, ptg, pix = chunk["sig"], chunk["ptg"], chunk["pix"]
+                m = (k1 - k0) if not rings else (p1 - p0) * nps
                 for i, d in enumerate(dets):
                     sl = slice(i * m, (i + 1) * m)
                     where = (slice(p0, p1), slice(None)) if rings else (slice(k0, k1),)
@@ -434,6 +491,10 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                             else:
                                 write_1d(f[f"pointing/{d.name}/{a}"], k0, v, writer)
                 t4 = time.perf_counter()
+                new = MissionState(state.sums + chunk["sums"], state.hits + chunk["hits"], state.stats.copy(), c + 1)
+                new.stats[..., 0] = np.minimum(state.stats[..., 0], chunk["stats"][..., 0])
+                new.stats[..., 1] = np.maximum(state.stats[..., 1], chunk["stats"][..., 1])
+                new.stats[..., 2:] += chunk["stats"][..., 2:]
                 ns = (c + 1) % 2
                 f["state/sum"][ns] = new.sums
                 f["state/hits"][ns] = new.hits
@@ -442,9 +503,9 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                 f.flush()
                 state = new
                 t5 = time.perf_counter()
-                for k, v in zip(timings, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
+                for k, v in zip(timings, (*chunk["times"], t4 - t3, t5 - t4)):
                     timings[k] += v
-                computed += ptg.shape[0]
+                computed += chunk["computed"]
                 if bar is not None:
                     bar.update(n_det * (int(first[p1]) - int(first[p0])))
                 if on_chunk is not None:
@@ -454,9 +515,9 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                         state.chunks_done, n_chunks, type(exc).__name__, path)
             raise
         finally:
-            for ex in (pool, writer):
-                if ex is not None:
-                    ex.shutdown(wait=True, cancel_futures=True)
+            own.close()
+            if writer is not None:
+                writer.shutdown(wait=True, cancel_futures=True)
             if bar is not None:
                 bar.close()
         result = MissionResult(path=path, layout=layout, chunks_done=state.chunks_done, n_chunks=n_chunks,
@@ -564,7 +625,7 @@ def _config_identity(cfg: RunConfig) -> str:
 
 def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = False, progress: bool = True,
                 on_chunk: Callable[[int, int], None] | None = None,
-                pattern_dir: str | os.PathLike | None = None) -> MissionResult:
+                pattern_dir: str | os.PathLike | None = None, comm: Any = None) -> MissionResult | None:
     """Simulate a planck-preset mission into ``out_dir`` (the ``gsc-harmonic run`` products of a mission).
 
     Writes ``out_dir/mission.partial.h5`` chunk by chunk, renamed ``mission.h5`` once complete,
@@ -588,6 +649,10 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
         ``on_chunk(chunks_done, n_chunks)`` after each committed chunk.
     pattern_dir : path-like, optional
         Where the reference pattern's GRASP files are written (default: a temporary directory).
+    comm : mpi4py communicator, optional
+        Run on every rank of ``comm``: each builds its own engine and computes its share of
+        the chunks (:func:`stream_mission`); rank 0 writes every file and returns the
+        result, the other ranks return None.
     """
     from .beams.regions import region_integral
     from .io import write_json, write_maps_fits, write_text
@@ -598,8 +663,10 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
     if cfg.engine.kind != "harmonic":
         raise ValueError(f"run_mission needs engine.kind = 'harmonic', got {cfg.engine.kind!r} "
                          "(the direct engine cannot stream a mission)")
+    rank = 0 if comm is None else int(comm.Get_rank())
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
     final, partial = out / MISSION_FILE, out / PARTIAL_FILE
     identity = _config_identity(cfg)
     timings: dict[str, float] = {}
@@ -611,7 +678,12 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
     sky = build_sky(cfg.sky)
     timings["pattern_sky_s"] = time.perf_counter() - t0
 
-    if resume and final.exists():
+    finished = resume and final.exists()
+    if comm is not None:
+        finished = comm.bcast(finished, root=0)
+    if finished and rank != 0:
+        return None
+    if finished:
         import h5py
         with h5py.File(final, "r") as f:
             _check_resumable(f, final, identity)
@@ -619,7 +691,7 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
         log.info("%s is complete; rewriting the products only", final)
         result = _result_from_file(final, mp, hits)
     else:
-        if not resume and final.exists():
+        if not resume and final.exists() and rank == 0:
             final.unlink()
         per_region = mission_npoints(scan, cfg.mission.ring_set_reuse)
         t0 = time.perf_counter()
@@ -628,7 +700,10 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
         timings.update({f"harmonic/{k}": v for k, v in engine.timings.items()})
         result = stream_mission(scan, engine, partial, options=cfg.mission, nside=cfg.output.nside,
                                 resume=resume, progress=progress, nthreads=cfg.engine.nthreads,
-                                attrs={"config": config_to_toml(cfg)}, identity=identity, on_chunk=on_chunk)
+                                attrs={"config": config_to_toml(cfg)}, identity=identity, on_chunk=on_chunk,
+                                comm=comm)
+        if result is None:  # an MPI worker: rank 0 writes the products
+            return None
         timings.update(result.timings)
         timings.update({f"harmonic/{k}": v for k, v in engine.timings.items()})
         os.replace(partial, final)
@@ -636,7 +711,9 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
     result.timings = timings
     write_maps_fits(out / "maps.fits", result.maps, result.hits, nside=cfg.output.nside, coord="G")
     write_text(out / "config.toml", config_to_toml(cfg))
-    write_json(out / "summary.json", mission_summary(result, {k: v / norm for k, v in integrals.items()}))
+    summary = mission_summary(result, {k: v / norm for k, v in integrals.items()})
+    summary["mpi_ranks"] = 1 if comm is None else int(comm.Get_size())
+    write_json(out / "summary.json", summary)
     return result
 
 

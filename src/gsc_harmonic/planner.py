@@ -82,7 +82,7 @@ from .sky.base import Sky
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Rates", "DEFAULT_RATES", "SAFETY", "PRECISION_FLOOR", "PlanError", "RegionPlan", "Plan", "AccuracyModel",
+__all__ = ["Rates", "DEFAULT_RATES", "MISSION_RATES", "SAFETY", "PRECISION_FLOOR", "PlanError", "RegionPlan", "Plan", "AccuracyModel",
            "cube_shape", "predict_memory", "predict_times", "measure_rates", "available_memory_bytes",
            "choose_region", "plan", "format_plan", "check_fits", "plan_command"]
 
@@ -121,6 +121,7 @@ class Rates:
     nthreads: int
     machine: str = ""
     date: str = ""
+    ordering: str = "rings"
 
 
 #: Default cost model.  Fitted by :func:`measure_rates` (default sizes, best of 2, 1e6 scan-ordered
@@ -211,22 +212,42 @@ CALIBRATION_SIZES: tuple[tuple[int, int, float], ...] = (
 )
 
 
+def _mission_ordered_pointing(n: int) -> NDArray[np.float64]:
+    """The first ``n`` pointings of the default planck-preset mission (one detector, 32.5 Hz)."""
+    from .planck_scan import PlanckScan
+
+    scan = PlanckScan()
+    return scan.pointing(0, int(n), scan.detectors[0], nthreads=0)
+
+
 def measure_rates(sizes: Sequence[tuple[int, int, float]] = CALIBRATION_SIZES, n_samples: int = 1_000_000,
                   nthreads: int = 0, seed: int = 0, repeats: int = 1,
-                  table: list | None = None) -> Rates:
+                  table: list | None = None, ordering: str = "rings", npoints: int | None = None) -> Rates:
     """Time Interpolator set-up and ``interpol`` on this machine and fit :class:`Rates`.
 
     For each (lmax, kmax, epsilon) a random sky and beam (float64) are built with
-    ``npoints = n_samples`` and interpolated at ``n_samples`` scan-ordered pointings
-    in one call (SPEC Sect. 9: ~1e6-sample calls are fastest).  Non-negative
-    least squares on relative residuals.  ``table``, if given, receives one dict per size.
-    Takes ~30 s at the default sizes on 2 cores.
+    ``npoints`` (default ``n_samples``) and interpolated at ``n_samples`` pointings in
+    one call (SPEC Sect. 9: ~1e6-sample calls are fastest).  Non-negative least squares
+    on relative residuals.  ``table``, if given, receives one dict per size.  Takes
+    ~30 s at the default sizes on 2 cores.
+
+    ``ordering`` is the order of the pointings, which sets how much of the cube stays in
+    cache: ``"rings"``, circles spread over the whole sky (the paper's scan, one
+    circle per pointing period); ``"mission"``, the planck-preset time line (each
+    1950-sample circle repeated for an hour, neighbouring circles 2.5' apart), which
+    interpolates about twice as fast.
     """
     from scipy.optimize import nnls
 
     rng = np.random.default_rng(seed)
     nth_used = _threads(nthreads)
-    ptg = _scan_ordered_pointing(int(n_samples))
+    if ordering == "rings":
+        ptg = _scan_ordered_pointing(int(n_samples))
+    elif ordering == "mission":
+        ptg = _mission_ordered_pointing(int(n_samples))
+    else:
+        raise ValueError(f"measure_rates: ordering must be 'rings' or 'mission', got {ordering!r}")
+    hint = int(n_samples) if npoints is None else int(npoints)
     rows = []
     for lmax, kmax, eps in sizes:
         def rnd(n):
@@ -235,12 +256,12 @@ def measure_rates(sizes: Sequence[tuple[int, int, float]] = CALIBRATION_SIZES, n
         sky[:lmax + 1] = sky[:lmax + 1].real
         beam = rnd(hp.Alm.getsize(lmax, kmax))
         beam[:lmax + 1] = beam[:lmax + 1].real
-        npsi, nth, nph = cube_shape(lmax, kmax, eps, "float64", n_samples, nthreads)
+        npsi, nth, nph = cube_shape(lmax, kmax, eps, "float64", hint, nthreads)
         best_setup = best_interp = np.inf
         for _ in range(max(1, repeats)):
             t0 = time.perf_counter()
             interp = ducc0.totalconvolve.Interpolator(sky=sky[None], beam=beam[None], separate=False, lmax=lmax,
-                                                      kmax=kmax, epsilon=eps, npoints=int(n_samples),
+                                                      kmax=kmax, epsilon=eps, npoints=hint,
                                                       nthreads=int(nthreads))
             t1 = time.perf_counter()
             interp.interpol(ptg)
@@ -266,7 +287,7 @@ def measure_rates(sizes: Sequence[tuple[int, int, float]] = CALIBRATION_SIZES, n
     machine = f"{platform.node() or 'unknown'}, {os.cpu_count()} cpus {platform.machine()}, ducc0 {ducc0.__version__}"
     return Rates(setup_s=float(cs[0]), setup_s_per_sht=float(cs[1]), setup_s_per_cube=float(cs[2]),
                  interp_s=float(ci[0]), interp_s_per_kernel=float(ci[1]), interp_s_per_log2cube=float(ci[2]),
-                 nthreads=nth_used, machine=machine, date=time.strftime("%Y-%m-%d"))
+                 nthreads=nth_used, machine=machine, date=time.strftime("%Y-%m-%d"), ordering=ordering)
 
 
 def available_memory_bytes() -> int:
@@ -566,7 +587,8 @@ def plan(cfg: RunConfig, n_samples: int | None = None, target: float = 1e-3,
     epsilon, precision, nthreads : optional
         Override ``cfg.engine``.
     rates : Rates, optional
-        Cost model (default :data:`DEFAULT_RATES`).
+        Cost model (default :data:`MISSION_RATES` for ``scan.preset = "planck"``, else
+        :data:`DEFAULT_RATES`).
     lmax_ref, kmax_ref : int
         Generous expansion the accuracy model is computed at (default: the sky's band limit and
         min(lmax_ref, 256)).
@@ -587,7 +609,8 @@ def plan(cfg: RunConfig, n_samples: int | None = None, target: float = 1e-3,
     epsilon = e.epsilon if epsilon is None else float(epsilon)
     precision = e.precision if precision is None else precision
     nthreads = e.nthreads if nthreads is None else int(nthreads)
-    rates = DEFAULT_RATES if rates is None else rates
+    if rates is None:  # a mission's time line is far more cache-friendly than the paper's rings
+        rates = MISSION_RATES if cfg.scan.preset == "planck" else DEFAULT_RATES
     if not (0.0 < target < 1.0):
         raise ValueError(f"plan: target = {target!r} must be in (0, 1) (a fraction of each region's peak |G_r|)")
     if cfg.scan.preset == "planck":  # the mission: every pointing the interpolators will see
@@ -724,7 +747,8 @@ def format_plan(plan: Plan) -> str:
     lines += ["", "configured (engine.lmax / engine.kmax):"]
     lines += _table(plan.configured)
     lines += ["", f"memory: chosen {_size(plan.total_memory_bytes)}, {lim} {_size(plan.memory_limit_bytes)}",
-              f"time model: {plan.rates.machine} ({plan.rates.date}), {plan.rates.nthreads} threads; "
+              f"time model: {plan.rates.machine} ({plan.rates.date}), {plan.rates.nthreads} threads, "
+              f"{plan.rates.ordering}-ordered pointings; "
               f"errors relative to the peak; 'pred err' = {SAFETY} x proxy-map estimate + max(epsilon, "
               f"precision floor), 'rms' orientation average, 'bound' rigorous",
               f"use: {' '.join('--set ' + o for o in plan.overrides())}",
