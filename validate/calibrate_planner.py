@@ -172,7 +172,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("validate-out/planner"))
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
-    if not (args.rates or args.memory or args.accuracy):
+    if not (args.rates or args.rates_mission or args.memory or args.accuracy):
         args.rates = args.memory = args.accuracy = True
     cfg = load_config(args.config)
     if args.overrides:

@@ -134,6 +134,17 @@ DEFAULT_RATES = Rates(
     interp_s=5.240e-08, interp_s_per_kernel=1.367e-10, interp_s_per_log2cube=1.019e-08,
     nthreads=2, machine="2-core x86_64 VM, ducc0 0.42.0", date="2026-12-12")
 
+#: Cost model of a planck-preset mission, whose time line repeats each 1950-sample circle for a
+#: pointing period, so the interpolation stays in cache: ~40-60 ns per sample and region whatever
+#: the cube (against 40-170 ns on the paper's rings).  Fitted by :func:`measure_rates` with
+#: ``ordering="mission"`` and a year's ``npoints`` hint (1.0257e9) on the same machine, same day
+#: (``python validate/calibrate_planner.py --rates-mission``); the fit is within 25 % of every
+#: calibration size.
+MISSION_RATES = Rates(
+    setup_s=0.0, setup_s_per_sht=0.0, setup_s_per_cube=8.635e-09,
+    interp_s=3.593e-08, interp_s_per_kernel=4.989e-11, interp_s_per_log2cube=1.672e-10,
+    nthreads=2, machine="2-core x86_64 VM, ducc0 0.42.0", date="2026-12-12", ordering="mission")
+
 
 def _kernel_w(epsilon: float) -> int:
     return int(math.ceil(-math.log10(float(epsilon)))) + 1
