@@ -59,7 +59,8 @@ def test_mpirun_two_ranks_matches_serial(tmp_path):
                                    rtol=1e-12)
 
 
-MISSION = ["--set", "scan.preset=\"planck\"", "--set", "scan.sample_rate_hz=1.0", "--set", "scan.pointing_period_s=600.0",
+MISSION = ["--set", "scan.preset=\"planck\"", "--set", "scan.sample_rate_hz=1.0",
+           "--set", "scan.pointing_period_s=600.0",
            "--set", f"scan.mission_days={7 * 600 / 86400!r}", "--set", "mission.chunk_periods=2",
            "--set", "beam.pattern=\"schematic\"", "--set", "sky.nside=16", "--set", "engine.lmax=[16,16,16]",
            "--set", "engine.kmax=[2,4,4]", "--set", "output.nside=8", "--set", "engine.nthreads=1"]

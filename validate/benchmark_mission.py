@@ -91,7 +91,7 @@ def single(spec: dict) -> dict:
     shortened run uses the same interpolation set-up as the year it is extrapolated to.
     """
     from gsc_harmonic.convolve.harmonic import HarmonicEngine
-    from gsc_harmonic.mission import planck_scan_from_config, stream_mission
+    from gsc_harmonic.mission import mission_npoints, planck_scan_from_config, stream_mission
     from gsc_harmonic.simulate import build_regions, build_sky, harmonic_settings
 
     cfg = _cfg(spec["days"], reuse=spec["reuse"], tod=spec["tod"], nthreads=spec.get("nthreads", 0),
@@ -104,8 +104,7 @@ def single(spec: dict) -> dict:
     regions, sky = build_regions(cfg.beam), build_sky(cfg.sky)
     t1 = time.perf_counter()
     hint_scan = planck_scan_from_config(replace(cfg.scan, mission_days=spec.get("hint_days", spec["days"])))
-    rings = spec["reuse"] and scan.phases_repeat
-    hint = len(scan.detectors) * (hint_scan.n_periods * scan.samples_per_spin if rings else hint_scan.n_samples)
+    hint = mission_npoints(hint_scan, spec["reuse"])
     engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=hint)
     t2 = time.perf_counter()
     res = stream_mission(scan, engine, out / "mission.h5", options=cfg.mission, nside=cfg.output.nside,
@@ -131,21 +130,26 @@ def _run_fresh(spec: dict) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def ratio(days: float, tmp: Path, repeats: int = 3) -> dict:
-    """End-to-end mission rate vs bare interpol on the same pointings, same interpolators."""
-    from gsc_harmonic.config import MissionConfig
+def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5) -> dict:
+    """End-to-end mission rate vs bare interpol on the same pointings, same interpolators.
+
+    ``sample_rate`` (Hz) other than a multiple of 1/60 Hz gives phases that do not repeat
+    (e.g. 32.51 Hz: 1950.6 samples per spin), so every sample's pointing is computed.
+    """
+    from gsc_harmonic.config import MissionConfig, apply_overrides
     from gsc_harmonic.convolve.harmonic import HarmonicEngine
     from gsc_harmonic.mission import planck_scan_from_config, stream_mission
     from gsc_harmonic.simulate import build_regions, build_sky, harmonic_settings
 
-    cfg = _cfg(days, reuse=False, tod="none")
+    cfg = apply_overrides(_cfg(days, reuse=False, tod="none"), [f"scan.sample_rate_hz={float(sample_rate)!r}"])
     scan = planck_scan_from_config(cfg.scan)
     regions, sky = build_regions(cfg.beam), build_sky(cfg.sky)
     t0 = time.perf_counter()
     year = planck_scan_from_config(replace(cfg.scan, mission_days=YEAR_DAYS)).n_samples
     engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year)  # the year's set-up
     setup = time.perf_counter() - t0
-    out = {"days": days, "samples": scan.n_samples, "engine_setup_s": setup, "repeats": repeats}
+    out = {"days": days, "samples": scan.n_samples, "engine_setup_s": setup, "repeats": repeats,
+           "sample_rate_hz": float(sample_rate), "phases_repeat": bool(scan.phases_repeat)}
     ptg = scan.pointing(0, scan.n_samples, scan.detectors[0], nthreads=0)
 
     def bare() -> dict:
@@ -210,6 +214,8 @@ def main() -> None:
                     help="per-region lmax/kmax: the planner's choice for 1e-3 (default) or the configuration's")
     ap.add_argument("--ratio-days", type=float, default=2.0)
     ap.add_argument("--ratio-repeats", type=int, default=3)
+    ap.add_argument("--ratio-sample-rate", type=float, default=32.5,
+                    help="Hz; e.g. 32.51 for phases that do not repeat (every pointing computed)")
     ap.add_argument("--thread-days", type=float, default=0.5)
     ap.add_argument("--lengths", type=float, nargs="+", default=[0.25, 0.5, 1.0])
     ap.add_argument("--tmp", type=Path, default=None, help="output disk (default: a new directory in /tmp)")
@@ -244,10 +250,11 @@ def main() -> None:
     print(f"[settings] {SETTINGS['source']}: lmax {SETTINGS['lmax']}, kmax {SETTINGS['kmax']}", flush=True)
     try:
         if "ratio" in args.only:
-            r = ratio(args.ratio_days, tmp, args.ratio_repeats)
+            r = ratio(args.ratio_days, tmp, args.ratio_repeats, args.ratio_sample_rate)
             report["ratio"] = r
             save()
-            print(f"[ratio] {r['samples']:.3g} samples x {r['repeats']} interleaved repeats (medians): bare interpol "
+            print(f"[ratio, {r['sample_rate_hz']} Hz, phases repeat: {r['phases_repeat']}] {r['samples']:.3g} "
+                  f"samples x {r['repeats']} interleaved repeats (medians): bare interpol "
                   f"(3 regions) {r['bare_samples_per_s_median'] / 1e6:.2f} M/s; mission maps-only "
                   f"{r['maps_only_samples_per_s_median'] / 1e6:.2f} M/s (ratio {r['ratio_maps_only_median']:.2f}), "
                   f"with float32 TOD {r['tod_float32_samples_per_s_median'] / 1e6:.2f} M/s "

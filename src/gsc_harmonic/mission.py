@@ -83,8 +83,8 @@ from .planck_scan import SECONDS_PER_DAY, Detector, PlanckScan
 
 log = logging.getLogger(__name__)
 
-__all__ = ["planck_scan_from_config", "mission_npoints", "pilot_pointing", "stream_mission", "run_mission", "MissionResult", "MissionState",
-           "expand_ring_set", "read_signal", "read_maps", "pixel_of_pointing_fast",
+__all__ = ["planck_scan_from_config", "mission_npoints", "pilot_pointing", "stream_mission", "run_mission",
+           "MissionResult", "MissionState", "expand_ring_set", "read_signal", "read_maps", "pixel_of_pointing_fast",
            "MISSION_FILE", "PARTIAL_FILE", "FORMAT"]
 
 FORMAT = "gsc_harmonic.mission/1"
@@ -121,7 +121,7 @@ def mission_npoints(scan: PlanckScan, ring_set_reuse: bool) -> int:
 
 
 def pilot_pointing(scan: PlanckScan, n_samples: int = 20_000) -> NDArray[np.float64]:
-    """About ``n_samples`` pointings (n, 3) of the mission: one whole circle from evenly spread periods, per detector."""
+    """About ``n_samples`` pointings (n, 3) of the mission: a whole circle of evenly spread periods, per detector."""
     spin = max(1, int(math.ceil(scan.samples_per_spin_float)))
     n_circles = max(1, min(scan.n_periods, int(round(n_samples / (spin * len(scan.detectors))))))
     periods = np.unique(np.linspace(0, scan.n_periods - 1, n_circles).round().astype(np.int64))

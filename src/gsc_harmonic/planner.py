@@ -82,7 +82,8 @@ from .sky.base import Sky
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Rates", "DEFAULT_RATES", "MISSION_RATES", "SAFETY", "PRECISION_FLOOR", "PlanError", "RegionPlan", "Plan", "AccuracyModel",
+__all__ = ["Rates", "DEFAULT_RATES", "MISSION_RATES", "SAFETY", "PRECISION_FLOOR", "PlanError", "RegionPlan", "Plan",
+           "AccuracyModel",
            "cube_shape", "predict_memory", "predict_times", "measure_rates", "available_memory_bytes",
            "choose_region", "plan", "format_plan", "check_fits", "plan_command"]
 
