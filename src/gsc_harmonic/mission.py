@@ -367,33 +367,43 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
         return ptg, pix
 
     def reduce(c: int, ptg: NDArray, pix: NDArray, sig: dict[str, NDArray]) -> dict[str, Any]:
-        """What chunk c adds to the running sums (weighted), and what it writes."""
+        """What chunk c adds to the running sums (weighted), and what it writes.
+
+        One task per detector and region on the ``workers`` threads (numpy's bincount and
+        reductions release the GIL); each task's arithmetic does not depend on the threads.
+        """
         p0, p1 = c * cp, min((c + 1) * cp, n_periods)
         m = ptg.shape[0] // n_det
         hits = np.zeros((n_det, npix), dtype=np.int64)
         sums = np.zeros((n_det, n_reg, npix))
         stats = np.zeros((n_det, n_reg, 4))
+        # the time line's pixels repeat every spin (spins is not None): add the spins of each
+        # period first, then bin one circle per period (the same sums, 1/spins of the binning)
+        per_spin = None if spins is None else (p1 - p0, spins, m // ((p1 - p0) * spins))
+        bins = [pix[i * m:(i + 1) * m] if per_spin is None else
+                pix[i * m:(i + 1) * m].reshape(per_spin)[:, 0, :].ravel() for i in range(n_det)]
+
+        def region(i: int, j: int) -> None:
+            g = sig[regs[j]][i * m:(i + 1) * m]
+            folded = g if per_spin is None else g.reshape(per_spin).sum(1).ravel()
+            sm = np.bincount(bins[i], weights=folded, minlength=npix)
+            sums[i, j] = weight * sm if weight != 1 else sm
+            # einsum, not np.dot: a BLAS dot wakes OpenBLAS threads that then spin
+            # and slow the next interpolation down (measured here)
+            stats[i, j] = (float(g.min()), float(g.max()), weight * float(np.sum(folded)),
+                           weight * float(np.einsum("i,i->", g, g)))
+
+        tasks = [(i, j) for i in range(n_det) for j in range(n_reg)]
+        futures = [workers.submit(region, i, j) for i, j in tasks] if workers is not None else []
         for i in range(n_det):
-            sl = slice(i * m, (i + 1) * m)
-            if spins is not None:
-                # the time line's pixels repeat every spin: add the spins of each period
-                # first, then bin one circle per period (the same sums, 1/spins of the binning)
-                per_spin = (p1 - p0, spins, m // ((p1 - p0) * spins))
-                bins = pix[sl].reshape(per_spin)[:, 0, :].ravel()
-                h = spins * np.bincount(bins, minlength=npix)
-            else:
-                bins = pix[sl]
-                h = np.bincount(bins, minlength=npix)
+            h = np.bincount(bins[i], minlength=npix)
+            h = h * spins if per_spin is not None else h
             hits[i] = weight * h if weight != 1 else h
-            for j, r in enumerate(regs):
-                g = sig[r][sl]
-                folded = g if spins is None else g.reshape(per_spin).sum(1).ravel()
-                sm = np.bincount(bins, weights=folded, minlength=npix)
-                sums[i, j] = weight * sm if weight != 1 else sm
-                # einsum, not np.dot: a BLAS dot wakes OpenBLAS threads that then spin
-                # and slow the next interpolation down (measured here)
-                stats[i, j] = (float(g.min()), float(g.max()), weight * float(np.sum(folded)),
-                               weight * float(np.einsum("i,i->", g, g)))
+        if workers is None:
+            for i, j in tasks:
+                region(i, j)
+        for fut in futures:
+            fut.result()
         return dict(hits=hits, sums=sums, stats=stats, computed=int(ptg.shape[0]),
                     sig=sig if options.write_tod else None,
                     ptg=ptg if options.write_pointing else None, pix=pix if options.write_pointing else None)
@@ -419,12 +429,18 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
             if pool is not None:
                 pool.shutdown(wait=True, cancel_futures=True)
 
+    # threads for the maps' reductions and the TOD compression (numpy, zlib release the GIL)
+    workers = ThreadPoolExecutor(max_workers=nthreads) if nthreads > 1 else None
     if rank != 0:  # an MPI worker: compute chunks c with c % size == rank and send them to rank 0
-        done, error = comm.bcast(None, root=0)
-        if error is not None:
-            raise ValueError(f"rank 0 could not open the mission file: {error}")
-        for c, chunk in computed_chunks([c for c in range(done, n_chunks) if c % size == rank]):
-            comm.send(chunk, dest=0, tag=c)
+        try:
+            done, error = comm.bcast(None, root=0)
+            if error is not None:
+                raise ValueError(f"rank 0 could not open the mission file: {error}")
+            for c, chunk in computed_chunks([c for c in range(done, n_chunks) if c % size == rank]):
+                comm.send(chunk, dest=0, tag=c)
+        finally:
+            if workers is not None:
+                workers.shutdown(wait=True, cancel_futures=True)
         return None
 
     resuming = resume and path.exists()
@@ -440,6 +456,8 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
             f.close()
             raise
     except Exception as exc:
+        if workers is not None:
+            workers.shutdown(wait=True)
         if comm is not None:
             comm.bcast((0, str(exc)), root=0)
         raise
@@ -455,8 +473,6 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
             bar = tqdm(total=n_det * n_samples, initial=n_det * int(first[min(done * cp, n_periods)]),
                        unit="sample", unit_scale=True, desc=f"mission ({layout})", leave=False)
         computed = 0
-        writer = (ThreadPoolExecutor(max_workers=nthreads)
-                  if (options.write_tod or options.write_pointing) and nthreads > 1 else None)
         own = computed_chunks([c for c in range(done, n_chunks) if c % size == 0])
         try:
             for c in range(done, n_chunks):
@@ -482,14 +498,14 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                             if rings:
                                 f[f"signal/{d.name}/{r}"][where] = sig[r][sl].reshape(rs).astype(tod_dtype, copy=False)
                             else:  # gzip of whole HDF5 chunks spread over the threads (same file)
-                                write_1d(f[f"signal/{d.name}/{r}"], k0, sig[r][sl], writer)
+                                write_1d(f[f"signal/{d.name}/{r}"], k0, sig[r][sl], workers)
                     if options.write_pointing:
                         cols = [(a, ptg[sl, col]) for col, a in enumerate(("theta", "phi", "psi"))]
                         for a, v in cols + [("pixel", pix[sl])]:
                             if rings:
                                 f[f"pointing/{d.name}/{a}"][where] = v.reshape(rs)
                             else:
-                                write_1d(f[f"pointing/{d.name}/{a}"], k0, v, writer)
+                                write_1d(f[f"pointing/{d.name}/{a}"], k0, v, workers)
                 t4 = time.perf_counter()
                 new = MissionState(state.sums + chunk["sums"], state.hits + chunk["hits"], state.stats.copy(), c + 1)
                 new.stats[..., 0] = np.minimum(state.stats[..., 0], chunk["stats"][..., 0])
@@ -516,8 +532,8 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
             raise
         finally:
             own.close()
-            if writer is not None:
-                writer.shutdown(wait=True, cancel_futures=True)
+            if workers is not None:
+                workers.shutdown(wait=True, cancel_futures=True)
             if bar is not None:
                 bar.close()
         result = MissionResult(path=path, layout=layout, chunks_done=state.chunks_done, n_chunks=n_chunks,
