@@ -120,6 +120,24 @@ def test_continuous_precession_equals_scan_geometry():
     assert np.max(_angle_diff(scan.pointing(0, 60, det), ref)) < TOL
 
 
+def test_continuous_axis_between_knots_equals_frames():
+    # a continuously moving axis: (A, B) exact at knots, linear in between; against the 3x3 frame
+    # path at every 7th sample, with the cycloid and the Sun's motion both 100x faster than Planck's
+    scan = PlanckScan(sample_rate=32.5, mission_duration=6 * 3600.0, axis_motion="continuous",
+                      beta=np.radians(7.5), precession_period=0.005 * 365.25 * 86400, spin_axis_rate=100 * SUN_RATE)
+    det = scan.detectors[1]
+    assert 4 / scan.sample_rate < scan.knot_spacing < scan.spin_period  # the knot path, knots below a spin
+    n = scan.n_samples
+    fast = scan.pointing(0, n, det, nthreads=2)
+    k = np.arange(0, n, 7)
+    assert np.max(_angle_diff(fast[k], frames_to_euler(scan.beam_frames(k, det)))) < 1e-10  # (omega dt)^2 / 16
+    # chunk boundaries (inside knot segments) and threads do not change a bit
+    pieces = np.concatenate([scan.pointing(a, min(a + 100_003, n), det) for a in range(0, n, 100_003)])
+    assert np.array_equal(fast, pieces)
+    # the default continuous scan knots once per spin
+    assert PlanckScan(axis_motion="continuous").knot_spacing == 60.0
+
+
 def test_stepped_cycloid_holds_axis_per_period():
     scan = _small(beta=np.radians(7.5), precession_period=2400.0)
     det = scan.detectors[0]

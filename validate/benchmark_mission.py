@@ -130,18 +130,20 @@ def _run_fresh(spec: dict) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5) -> dict:
+def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5, axis_motion: str = "stepped") -> dict:
     """End-to-end mission rate vs bare interpol on the same pointings, same interpolators.
 
     ``sample_rate`` (Hz) other than a multiple of 1/60 Hz gives phases that do not repeat
-    (e.g. 32.51 Hz: 1950.6 samples per spin), so every sample's pointing is computed.
+    (e.g. 32.51 Hz: 1950.6 samples per spin), so every sample's pointing is computed; so
+    does ``axis_motion = "continuous"``.
     """
     from gsc_harmonic.config import MissionConfig, apply_overrides
     from gsc_harmonic.convolve.harmonic import HarmonicEngine
     from gsc_harmonic.mission import planck_scan_from_config, stream_mission
     from gsc_harmonic.simulate import build_regions, build_sky, harmonic_settings
 
-    cfg = apply_overrides(_cfg(days, reuse=False, tod="none"), [f"scan.sample_rate_hz={float(sample_rate)!r}"])
+    cfg = apply_overrides(_cfg(days, reuse=False, tod="none"), [f"scan.sample_rate_hz={float(sample_rate)!r}",
+                                                                 f"scan.axis_motion={axis_motion!r}"])
     scan = planck_scan_from_config(cfg.scan)
     regions, sky = build_regions(cfg.beam), build_sky(cfg.sky)
     t0 = time.perf_counter()
@@ -149,7 +151,7 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5) -
     engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year)  # the year's set-up
     setup = time.perf_counter() - t0
     out = {"days": days, "samples": scan.n_samples, "engine_setup_s": setup, "repeats": repeats,
-           "sample_rate_hz": float(sample_rate), "phases_repeat": bool(scan.phases_repeat)}
+           "sample_rate_hz": float(sample_rate), "axis_motion": axis_motion, "phases_repeat": bool(scan.phases_repeat)}
     ptg = scan.pointing(0, scan.n_samples, scan.detectors[0], nthreads=0)
 
     def bare() -> dict:
@@ -216,6 +218,7 @@ def main() -> None:
     ap.add_argument("--ratio-repeats", type=int, default=3)
     ap.add_argument("--ratio-sample-rate", type=float, default=32.5,
                     help="Hz; e.g. 32.51 for phases that do not repeat (every pointing computed)")
+    ap.add_argument("--ratio-axis-motion", default="stepped", choices=["stepped", "continuous"])
     ap.add_argument("--thread-days", type=float, default=0.5)
     ap.add_argument("--lengths", type=float, nargs="+", default=[0.25, 0.5, 1.0])
     ap.add_argument("--tmp", type=Path, default=None, help="output disk (default: a new directory in /tmp)")
@@ -250,10 +253,11 @@ def main() -> None:
     print(f"[settings] {SETTINGS['source']}: lmax {SETTINGS['lmax']}, kmax {SETTINGS['kmax']}", flush=True)
     try:
         if "ratio" in args.only:
-            r = ratio(args.ratio_days, tmp, args.ratio_repeats, args.ratio_sample_rate)
+            r = ratio(args.ratio_days, tmp, args.ratio_repeats, args.ratio_sample_rate, args.ratio_axis_motion)
             report["ratio"] = r
             save()
-            print(f"[ratio, {r['sample_rate_hz']} Hz, phases repeat: {r['phases_repeat']}] {r['samples']:.3g} "
+            print(f"[ratio, {r['sample_rate_hz']} Hz, {r['axis_motion']} axis, phases repeat: {r['phases_repeat']}] "
+                  f"{r['samples']:.3g} "
                   f"samples x {r['repeats']} interleaved repeats (medians): bare interpol "
                   f"(3 regions) {r['bare_samples_per_s_median'] / 1e6:.2f} M/s; mission maps-only "
                   f"{r['maps_only_samples_per_s_median'] / 1e6:.2f} M/s (ratio {r['ratio_maps_only_median']:.2f}), "

@@ -58,6 +58,15 @@ table is the same), at the cost of a memory copy.  The interpolation still
 sees, and computes, every sample; only ring-set reuse
 (:mod:`gsc_harmonic.mission`) also interpolates each circle once.
 
+A continuously moving axis (``axis_motion = "continuous"``) has the same form
+with A(t), B(t) following the axis: they are computed exactly (by the frame
+construction) at knots :attr:`PlanckScan.knot_spacing` apart (60 s, one spin, for
+the default scan) and interpolated linearly in between.  The pointing does not
+depend on the quaternion's norm, so the error is the chord's departure from the
+arc, ~(Omega dt)^2 / 16 rad for a frame turning at Omega: ~1e-11 rad here, and
+``tests/test_planck_scan.py`` checks 1e-10 rad with the axis moving 100x faster.
+Where knots would be denser than 4 samples, every frame is computed exactly.
+
 Sources of the defaults
 -----------------------
 * spin 1 rpm, spin axis to line of sight 85 deg, spin axis re-pointed about
@@ -227,13 +236,24 @@ def _tile_into(ring: NDArray, j0: int, out: NDArray) -> None:
 @functools.lru_cache(maxsize=16)
 def _block_quaternions(scan: "PlanckScan", block: int, detector: Detector) -> NDArray[np.float64]:
     """(A, B) of periods block * _BLOCK ... + _BLOCK - 1, shape (_BLOCK, 2, 4) (see PlanckScan.period_quaternions)."""
-    periods = block * _BLOCK + np.arange(_BLOCK)
+    return _axis_quaternions(scan, scan.period_spin_axes(block * _BLOCK + np.arange(_BLOCK)), detector)
+
+
+@functools.lru_cache(maxsize=16)
+def _block_knot_quaternions(scan: "PlanckScan", block: int, detector: Detector) -> NDArray[np.float64]:
+    """(A, B) at knots j = block * _BLOCK ... + _BLOCK - 1 (t_j = j * knot spacing), shape (_BLOCK, 2, 4)."""
+    t = (block * _BLOCK + np.arange(_BLOCK)) * scan.knot_spacing
+    return _axis_quaternions(scan, scan.spin_axis_at(t), detector)
+
+
+def _axis_quaternions(scan: "PlanckScan", s_e: NDArray[np.float64], detector: Detector) -> NDArray[np.float64]:
+    """(A, B), shape (n, 2, 4), for spin axes s_e (n, 3) (ecliptic): q(omega) = cos(omega/2) A + sin(omega/2) B."""
     m = ecliptic_to_galactic_matrix()
-    s_e = scan.period_spin_axes(periods)
-    f0 = rotate_frames(scan.beam_frames_ecliptic(s_e, np.zeros(_BLOCK), detector), m)
+    n = s_e.shape[0]
+    f0 = rotate_frames(scan.beam_frames_ecliptic(s_e, np.zeros(n), detector), m)
     a = pointing_to_quaternion(frames_to_euler(f0))
     s_g = np.einsum("ij,kj->ik", s_e, m)
-    b = _quat_mul(np.concatenate([np.zeros((_BLOCK, 1)), -s_g], -1), a)
+    b = _quat_mul(np.concatenate([np.zeros((n, 1)), -s_g], -1), a)
     out = np.stack([a, b], 1)
     out.setflags(write=False)
     return out
@@ -474,7 +494,7 @@ class PlanckScan:
         Stepped axis: the quaternion path per period (fast; ``nthreads`` numpy
         threads over sub-ranges); when the phases repeat, each period's circle is
         computed once and copied to its spins (module docstring).  Continuous axis:
-        the frame path.  With
+        the same quaternion form with the axis's (A, B) interpolated between knots.  With
         ``pixel_nside`` and ``pixel_out`` (int64, (k1 - k0,)), also the RING pixel of
         each beam centre (``ducc0.healpix``, the same as ``healpy.ang2pix``), computed
         piece by piece while the pointing is in cache.
@@ -496,16 +516,19 @@ class PlanckScan:
             hb = ducc0.healpix.Healpix_Base(int(pixel_nside), "RING")
         if n == 0:
             return out
+        nthreads = int(nthreads) if nthreads else (os.cpu_count() or 1)
         if self.axis_motion == "continuous":
-            out[:] = frames_to_euler(self.beam_frames(np.arange(k0, k1), detector))
-            if hb is not None:
-                hb.ang2pix(out[:, :2], out=pixel_out)
+            if self.knot_spacing * self.sample_rate < 4.0:  # knots as dense as samples: every frame exactly
+                out[:] = frames_to_euler(self.beam_frames(np.arange(k0, k1), detector))
+                if hb is not None:
+                    hb.ang2pix(out[:, :2], out=pixel_out)
+            else:
+                self._pointing_knots(k0, k1, detector, nthreads, out, hb, pixel_out)
             return out
         p_first, p_last = (int(v) for v in self.period_of_sample(np.array([k0, k1 - 1])))
         periods = np.arange(p_first, p_last + 1)
         a, b = self.period_quaternions(periods, detector)
         bounds = self.period_first_sample(np.arange(p_first, p_last + 2))
-        nthreads = int(nthreads) if nthreads else (os.cpu_count() or 1)
         if self.phases_repeat:
             # every spin of a period repeats the period's circle bit for bit: compute the circle
             # once (the same arithmetic as ring_pointing) and copy it to each spin
@@ -552,6 +575,77 @@ class PlanckScan:
             with ThreadPoolExecutor(max_workers=nthreads) as pool:  # numpy ufuncs release the GIL
                 list(pool.map(work, pieces))
         return out
+
+    # ------------------------------------------------------------ continuous axis
+    @functools.cached_property
+    def knot_spacing(self) -> float:
+        """Seconds between the knots at which a continuously moving axis's (A, B) are computed exactly.
+
+        In between, :meth:`pointing` interpolates A and B linearly (the pointing does not
+        depend on the quaternion's norm).  The chord of a frame turning at Omega rad/s
+        departs from the arc by ~(Omega dt)^2 / 16 rad, so dt = min(T_spin, 1.26e-5 / Omega)
+        keeps it below 1e-11 rad, with Omega bounded by (|spin_axis_rate| + 2 pi sin(beta) /
+        T_prec) / cos(beta) (the axis's speed; the frame's reference direction turns at most
+        1 / cos(beta) faster).  60 s (one spin) for the default scan.
+        """
+        omega = abs(self.spin_axis_rate) + 2.0 * np.pi * math.sin(self.beta) / self.precession_period
+        omega /= max(math.cos(self.beta), 1e-3)
+        return float(self.spin_period if omega == 0.0 else min(self.spin_period, 1.26e-5 / omega))
+
+    def _knot_quaternions(self, j0: int, j1: int, detector: Detector) -> NDArray[np.float64]:
+        """(A, B) at knots j0 <= j <= j1, (n, 2, 4), in fixed cached blocks (same bits for any caller)."""
+        out = np.empty((j1 - j0 + 1, 2, 4))
+        for blk in range(j0 // _BLOCK, j1 // _BLOCK + 1):
+            lo, hi = max(j0, blk * _BLOCK), min(j1, blk * _BLOCK + _BLOCK - 1)
+            out[lo - j0:hi - j0 + 1] = _block_knot_quaternions(self, blk, detector)[lo - blk * _BLOCK:
+                                                                                      hi - blk * _BLOCK + 1]
+        return out
+
+    def _pointing_knots(self, k0: int, k1: int, detector: Detector, nthreads: int, out: NDArray,
+                        hb, pixel_out: NDArray | None) -> None:
+        """Continuous axis: q(t) = cos(omega/2) A(t) + sin(omega/2) B(t), A and B linear between knots."""
+        dt = self.knot_spacing
+        t_lo, t_hi = k0 / self.sample_rate, (k1 - 1) / self.sample_rate
+        j0, j1 = int(math.floor(t_lo / dt)), int(math.floor(t_hi / dt)) + 1
+        ab = self._knot_quaternions(j0, j1, detector)
+        # q and -q are the same rotation: align each knot's sign with the segment's first knot
+        # (depends on the two knots only, so any chunking gives the same bits)
+        flip = np.where(np.einsum("ij,ij->i", ab[:-1, 0], ab[1:, 0]) < 0.0, -1.0, 1.0)
+        # one contiguous column per (A or B, component): np.take on them is ~2x faster than fancy
+        # indexing of the (n, 2, 4) array
+        start = [np.ascontiguousarray(ab[:-1, h, a]) for h in range(2) for a in range(4)]
+        step = [np.ascontiguousarray(ab[1:, h, a] * flip - ab[:-1, h, a]) for h in range(2) for a in range(4)]
+
+        def work(lo: int, hi: int) -> None:
+            t = np.arange(lo, hi, dtype=np.float64) / self.sample_rate
+            x = t / dt
+            j = np.minimum(np.floor(x).astype(np.int64), j1 - 1)
+            f = x - j
+            j -= j0
+            c, sn = self._half_phase_cos_sin(lo, hi)
+            comps = []
+            for a in range(4):
+                qa = np.take(step[a], j)
+                qa *= f
+                qa += np.take(start[a], j)
+                qa *= c
+                qb = np.take(step[4 + a], j)
+                qb *= f
+                qb += np.take(start[4 + a], j)
+                qb *= sn
+                qa += qb
+                comps.append(qa)
+            quaternion_to_pointing(*comps, out=out[lo - k0:hi - k0])
+            if hb is not None:
+                hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0])
+
+        pieces = [(a, min(a + _PIECE, k1)) for a in range(k0, k1, _PIECE)]
+        if nthreads <= 1 or len(pieces) == 1:
+            for piece in pieces:
+                work(*piece)
+        else:
+            with ThreadPoolExecutor(max_workers=nthreads) as pool:
+                list(pool.map(lambda piece: work(*piece), pieces))
 
     @functools.cached_property
     def _phase_table(self) -> tuple[NDArray, NDArray] | None:
