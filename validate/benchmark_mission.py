@@ -130,7 +130,8 @@ def _run_fresh(spec: dict) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5, axis_motion: str = "stepped") -> dict:
+def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
+          axis_motion: str = "stepped") -> dict:
     """End-to-end mission rate vs bare interpol on the same pointings, same interpolators.
 
     ``sample_rate`` (Hz) other than a multiple of 1/60 Hz gives phases that do not repeat
@@ -151,7 +152,8 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5, a
     engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year)  # the year's set-up
     setup = time.perf_counter() - t0
     out = {"days": days, "samples": scan.n_samples, "engine_setup_s": setup, "repeats": repeats,
-           "sample_rate_hz": float(sample_rate), "axis_motion": axis_motion, "phases_repeat": bool(scan.phases_repeat)}
+           "sample_rate_hz": float(sample_rate), "axis_motion": axis_motion,
+           "phases_repeat": bool(scan.phases_repeat)}
     ptg = scan.pointing(0, scan.n_samples, scan.detectors[0], nthreads=0)
 
     def bare() -> dict:
@@ -265,8 +267,8 @@ def main() -> None:
                   f"(ratio {r['ratio_tod_float32_median']:.2f}); pointing alone "
                   f"{r['pointing_only_samples_per_s'] / 1e6:.1f} M/s", flush=True)
         if "year_on" in args.only:
-            r = _run_fresh(dict(days=args.days_on, reuse=True, tod="float64", out=str(tmp / "year_on"), settings=SETTINGS,
-                                hint_days=YEAR_DAYS, compression=args.compression))
+            r = _run_fresh(dict(days=args.days_on, reuse=True, tod="float64", out=str(tmp / "year_on"),
+                                settings=SETTINGS, hint_days=YEAR_DAYS, compression=args.compression))
             r.update(_extrapolate(r, args.days_on))
             report["year_on"] = r
             save()
@@ -275,8 +277,8 @@ def main() -> None:
                   f"peak RSS {r['peak_rss_gib']:.2f} GiB, output {r['output_bytes'] / 2**20:.0f} MiB", flush=True)
         if "year_off" in args.only:
             for tod in args.tod:
-                r = _run_fresh(dict(days=args.days, reuse=False, tod=tod, out=str(tmp / f"year_off_{tod}"), settings=SETTINGS,
-                                    hint_days=YEAR_DAYS, compression=args.compression))
+                r = _run_fresh(dict(days=args.days, reuse=False, tod=tod, out=str(tmp / f"year_off_{tod}"),
+                                    settings=SETTINGS, hint_days=YEAR_DAYS, compression=args.compression))
                 r.update(_extrapolate(r, args.days))
                 report[f"year_off_{tod}"] = r
                 save()
@@ -290,8 +292,8 @@ def main() -> None:
         if "threads" in args.only:
             report["threads"] = {}
             for nt in (1, 2):
-                r = _run_fresh(dict(days=args.thread_days, reuse=False, tod="none", nthreads=nt, settings=SETTINGS,
-                                    out=str(tmp / f"threads_{nt}"), hint_days=YEAR_DAYS))
+                r = _run_fresh(dict(days=args.thread_days, reuse=False, tod="none", nthreads=nt,
+                                    settings=SETTINGS, out=str(tmp / f"threads_{nt}"), hint_days=YEAR_DAYS))
                 report["threads"][nt] = r
                 save()
                 print(f"[threads={nt}, {args.thread_days} d, maps only] {r['samples_per_s'] / 1e6:.2f} M samples/s, "
@@ -299,8 +301,8 @@ def main() -> None:
         if "length" in args.only:
             report["length"] = {}
             for d in args.lengths:
-                r = _run_fresh(dict(days=d, reuse=False, tod="float32", out=str(tmp / f"length_{d}"), settings=SETTINGS,
-                                    hint_days=YEAR_DAYS, compression=args.compression))
+                r = _run_fresh(dict(days=d, reuse=False, tod="float32", out=str(tmp / f"length_{d}"),
+                                    settings=SETTINGS, hint_days=YEAR_DAYS, compression=args.compression))
                 report["length"][d] = r
                 save()
                 print(f"[length {d} d, float32 TOD] {r['samples']:.3g} samples, {r['samples_per_s'] / 1e6:.2f} M/s, "

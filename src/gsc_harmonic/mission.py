@@ -35,6 +35,21 @@ read).  The maps weight each ring sample by ``spins_per_period``.  Otherwise
 (``mission.ring_set_reuse = false``, a continuously moving axis, or phases that
 do not repeat) the full time line is computed and stored, shape (n_samples,).
 
+Time line without ring sets
+---------------------------
+When the phases repeat but ring-set reuse is off, every sample is interpolated;
+the pointing generator copies each period's circle to its spins (the same bits,
+:mod:`gsc_harmonic.planck_scan`) and the maps add a period's spins before binning.
+Compressed time-line datasets are deflated chunk by chunk on threads
+(:mod:`gsc_harmonic.hdf5_chunks`): the same file HDF5 itself would write.
+
+MPI
+---
+With ``comm`` (mpi4py, size > 1) rank r computes the chunks c with
+``c % size == r`` on its own interpolators and sends each chunk's signals and
+map increments to rank 0, which alone writes the file and commits the chunks in
+order: the file is the serial run's, bit for bit.
+
 File ``mission.h5`` (written as ``mission.partial.h5`` until complete)
 ----------------------------------------------------------------------
 root attributes

@@ -111,6 +111,7 @@ class Rates:
 
     with ``Ncube = Npsi Ntheta Nphi`` (ConvolverPlan) and ``w = ceil(log10(1 / epsilon)) + 1`` a proxy
     for the kernel support.  The times hold for ``nthreads`` threads and scale as 1 / threads.
+    ``ordering`` names the pointing order they were measured on (:func:`measure_rates`).
     """
 
     setup_s: float
@@ -139,8 +140,8 @@ DEFAULT_RATES = Rates(
 #: pointing period, so the interpolation stays in cache: ~40-60 ns per sample and region whatever
 #: the cube (against 40-170 ns on the paper's rings).  Fitted by :func:`measure_rates` with
 #: ``ordering="mission"`` and a year's ``npoints`` hint (1.0257e9) on the same machine, same day
-#: (``python validate/calibrate_planner.py --rates-mission``); the fit is within 25 % of every
-#: calibration size.
+#: (``python validate/calibrate_planner.py --rates-mission``); the fit reproduces every calibration
+#: size's interpolation time within 20 % and its set-up time within 35 %.
 MISSION_RATES = Rates(
     setup_s=0.0, setup_s_per_sht=0.0, setup_s_per_cube=8.635e-09,
     interp_s=3.593e-08, interp_s_per_kernel=4.989e-11, interp_s_per_log2cube=1.672e-10,
