@@ -11,7 +11,8 @@ Parts (``--only`` picks some):
 * ``ratio``: samples/s of the end-to-end mission path (``stream_mission``: pointing
   generation, all regions' interpolation, pixels, running maps, HDF5) against the bare
   ``ducc0.totalconvolve.Interpolator.interpol`` calls of the same interpolators on the same
-  pointings (time-ordered chunks of 1e6 samples), in the same process.  Target >= 0.8.
+  pointings, split into the same calls as the mission's (one per region and 24-period chunk,
+  2.8e6 samples), in the same process.  Target >= 0.8.
   Maps only, and with float32 TOD (gzip, the time line's default).
 * ``year_off``: one detector (the paper's 30 GHz horn), ``--days`` of mission (default a
   year = 1.0257e9 samples), three regions at the planner's per-region lmax / kmax for 1e-3
@@ -156,13 +157,19 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
            "phases_repeat": bool(scan.phases_repeat)}
     ptg = scan.pointing(0, scan.n_samples, scan.detectors[0], nthreads=0)
 
+    # the calls the mission makes: one per region and mission chunk (24 periods, 2.8e6 samples,
+    # at most engine.chunk each), on the same pointings
+    first = scan.period_first_sample(np.minimum(np.arange(0, scan.n_periods + 24, 24), scan.n_periods))
+    calls = [(int(a), int(b)) for a, b in zip(first[:-1], first[1:]) if b > a]
+
     def bare() -> dict:
         per = {}
         for r in engine.regions:
             interp = engine._interp[r.name]  # the very ducc0 Interpolator the engine calls
             t0 = time.perf_counter()
-            for a in range(0, ptg.shape[0], 1_000_000):
-                interp.interpol(ptg[a:a + 1_000_000])
+            for a, b in calls:
+                for lo in range(a, b, engine.chunk):
+                    interp.interpol(ptg[lo:min(b, lo + engine.chunk)])
             per[r.name] = time.perf_counter() - t0
         return per
 
@@ -216,7 +223,7 @@ def main() -> None:
     ap.add_argument("--compression", default="auto", choices=["auto", "gzip", "lzf", "none"], help="TOD filter")
     ap.add_argument("--settings", default="planner", choices=["planner", "configured"],
                     help="per-region lmax/kmax: the planner's choice for 1e-3 (default) or the configuration's")
-    ap.add_argument("--ratio-days", type=float, default=2.0)
+    ap.add_argument("--ratio-days", type=float, default=8.0)
     ap.add_argument("--ratio-repeats", type=int, default=3)
     ap.add_argument("--ratio-sample-rate", type=float, default=32.5,
                     help="Hz; e.g. 32.51 for phases that do not repeat (every pointing computed)")

@@ -381,8 +381,8 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
             scan.pointing(k0, k1, d, nthreads=nthreads, out=ptg[sl], pixel_nside=nside, pixel_out=pix[sl])
         return ptg, pix
 
-    def reduce(c: int, ptg: NDArray, pix: NDArray, sig: dict[str, NDArray]) -> dict[str, Any]:
-        """What chunk c adds to the running sums (weighted), and what it writes.
+    def reduce(c: int, ptg: NDArray, pix: NDArray, sig: list[dict[str, NDArray]]) -> dict[str, Any]:
+        """What chunk c adds to the running sums (weighted), and what it writes (``sig``: per detector).
 
         One task per detector and region on the ``workers`` threads (numpy's bincount and
         reductions release the GIL); each task's arithmetic does not depend on the threads.
@@ -399,7 +399,7 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                 pix[i * m:(i + 1) * m].reshape(per_spin)[:, 0, :].ravel() for i in range(n_det)]
 
         def region(i: int, j: int) -> None:
-            g = sig[regs[j]][i * m:(i + 1) * m]
+            g = sig[i][regs[j]]
             folded = g if per_spin is None else g.reshape(per_spin).sum(1).ravel()
             sm = np.bincount(bins[i], weights=folded, minlength=npix)
             sums[i, j] = weight * sm if weight != 1 else sm
@@ -434,7 +434,10 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                 pending = (pool.submit(prepare, chunks[idx + 1], (idx + 1) % 2)
                            if (pool is not None and idx + 1 < len(chunks)) else None)
                 t1 = time.perf_counter()
-                sig = engine.convolve_pointing(ptg, check=False)  # PlanckScan pointing is in range by construction
+                # per detector: one interpol call per region whose output is used as it is (no copy);
+                # PlanckScan pointing is in range by construction
+                m = ptg.shape[0] // n_det
+                sig = [engine.convolve_pointing(ptg[i * m:(i + 1) * m], check=False) for i in range(n_det)]
                 t2 = time.perf_counter()
                 chunk = reduce(c, ptg, pix, sig)
                 t3 = time.perf_counter()
@@ -511,9 +514,9 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
                     if options.write_tod:
                         for r in regs:
                             if rings:
-                                f[f"signal/{d.name}/{r}"][where] = sig[r][sl].reshape(rs).astype(tod_dtype, copy=False)
+                                f[f"signal/{d.name}/{r}"][where] = sig[i][r].reshape(rs).astype(tod_dtype, copy=False)
                             else:  # gzip of whole HDF5 chunks spread over the threads (same file)
-                                write_1d(f[f"signal/{d.name}/{r}"], k0, sig[r][sl], workers)
+                                write_1d(f[f"signal/{d.name}/{r}"], k0, sig[i][r], workers)
                     if options.write_pointing:
                         cols = [(a, ptg[sl, col]) for col, a in enumerate(("theta", "phi", "psi"))]
                         for a, v in cols + [("pixel", pix[sl])]:

@@ -7,7 +7,10 @@ built once and reused for every chunk of samples.  The pointing of a sample
 is the ducc0 Euler triple (theta, phi, psi) of its beam frame
 (:func:`gsc_harmonic.conventions.frames_to_euler`), and
 
-    G_r = Interpolator_r(theta, phi, psi) / integral_4pi J dOmega.
+    G_r = Interpolator_r(theta, phi, psi) / integral_4pi J dOmega,
+
+the division done once, on the sky a_lm handed to the interpolator (G is linear
+in them), so that ducc0's output is G_r itself.
 
 Accuracy is set per region by (lmax, kmax, epsilon, precision): the sky is
 truncated at the region's lmax, the beam at its kmax, and ducc0 interpolates
@@ -104,14 +107,17 @@ class HarmonicEngine:
         the given regions' integrals, which is right when the regions cover
         the sphere (a warning is logged otherwise).
     chunk : int
-        Samples per ``interpol`` call (ducc0 is fastest with ~1e6, SPEC Sect. 9).
+        Most samples per ``interpol`` call (default 4e6).  Up to it a call's output is
+        returned as it is, without a copy; longer inputs go in equal calls of at most
+        ``chunk`` (ducc0 is fastest with calls of ~1e6 or more, SPEC Sect. 9; one
+        2.8e6-sample call was as fast as three of 1e6 here).
     npoints : int, optional
         Expected total number of samples (a performance hint for ducc0).
     """
 
     def __init__(self, sky: Sky, regions: Sequence[Region],
                  settings: HarmonicSettings | Sequence[HarmonicSettings] | Mapping[str, HarmonicSettings],
-                 *, norm: float | None = None, chunk: int = 1_000_000, npoints: int | None = None):
+                 *, norm: float | None = None, chunk: int = 4_000_000, npoints: int | None = None):
         self.sky = sky
         self.regions = list(regions)
         if isinstance(settings, HarmonicSettings):
@@ -132,8 +138,12 @@ class HarmonicEngine:
         self.integrals: dict[str, float] = {}
         self._interp: dict[str, object] = {}
         self._dtype: dict[str, type] = {}
-        for region, st in zip(self.regions, self.settings):
-            self._build(region, st)
+        beams = {}
+        for region, st in zip(self.regions, self.settings):  # b_lk first: the default norm needs every integral
+            t0 = time.perf_counter()
+            beams[region.name], self.integrals[region.name] = region_beam_alm(region, st.lmax, st.kmax,
+                                                                               nthreads=int(st.nthreads))
+            self.timings[f"{region.name}/beam_alm_s"] = time.perf_counter() - t0
         total = float(sum(self.integrals.values()))
         if norm is None:
             covered = _covers_sphere(self.regions)
@@ -143,13 +153,13 @@ class HarmonicEngine:
         if not (np.isfinite(norm) and norm > 0):
             raise ValueError(f"HarmonicEngine: norm = {norm!r} must be finite and > 0")
         self.norm = float(norm)
+        for region, st in zip(self.regions, self.settings):
+            self._build(region, st, beams.pop(region.name))
 
-    def _build(self, region: Region, st: HarmonicSettings) -> None:
-        t0 = time.perf_counter()
-        nthreads = int(st.nthreads)
-        blm, integral = region_beam_alm(region, st.lmax, st.kmax, nthreads=nthreads)
-        slm = self.sky.alm(st.lmax)
+    def _build(self, region: Region, st: HarmonicSettings, blm: NDArray[np.complex128]) -> None:
         t1 = time.perf_counter()
+        nthreads = int(st.nthreads)
+        slm = self.sky.alm(st.lmax) / self.norm  # G_r = sum s_lm b_lk D / N: ducc0 returns G_r itself
         if st.precision == "float64":
             cls, cdt, self._dtype[region.name] = ducc0.totalconvolve.Interpolator, np.complex128, np.float64
         else:
@@ -160,11 +170,10 @@ class HarmonicEngine:
             kw["npoints"] = max(self.npoints, 1)
         self._interp[region.name] = cls(**kw)
         t2 = time.perf_counter()
-        self.integrals[region.name] = integral
-        self.timings[f"{region.name}/beam_alm_s"] = t1 - t0
         self.timings[f"{region.name}/interpolator_setup_s"] = t2 - t1
         log.info("harmonic %s: lmax=%d kmax=%d eps=%.1e %s; b_lk %.2fs, interpolator %.2fs",
-                 region.name, st.lmax, st.kmax, st.epsilon, st.precision, t1 - t0, t2 - t1)
+                 region.name, st.lmax, st.kmax, st.epsilon, st.precision,
+                 self.timings[f"{region.name}/beam_alm_s"], t2 - t1)
 
     @staticmethod
     def pointing(frames: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -200,17 +209,23 @@ class HarmonicEngine:
         if progress:
             from tqdm.auto import tqdm
             bar = tqdm(total=len(self.regions) * flat.shape[0], unit="sample", desc="harmonic", leave=False)
+        n = flat.shape[0]
+        calls = max(1, -(-n // self.chunk))
+        bounds = [n * i // calls for i in range(calls + 1)]  # equal calls of at most self.chunk
         for region in self.regions:
             t0 = time.perf_counter()
             interp, dt = self._interp[region.name], self._dtype[region.name]
-            res = np.empty(flat.shape[0], dtype=np.float64)
-            for a in range(0, flat.shape[0], self.chunk):
-                b = min(a + self.chunk, flat.shape[0])
-                # the copy out of ducc0's result and the normalisation in one pass
-                np.divide(interp.interpol(np.ascontiguousarray(flat[a:b], dtype=dt))[0], self.norm, out=res[a:b],
-                          dtype=np.float64)
+            if calls == 1:  # ducc0's output (already divided by the norm) is the result: no copy
+                res = interp.interpol(np.ascontiguousarray(flat, dtype=dt))[0]
+                res = res if res.dtype == np.float64 else res.astype(np.float64)
                 if bar is not None:
-                    bar.update(b - a)
+                    bar.update(n)
+            else:
+                res = np.empty(n, dtype=np.float64)
+                for a, b in zip(bounds[:-1], bounds[1:]):
+                    res[a:b] = interp.interpol(np.ascontiguousarray(flat[a:b], dtype=dt))[0]
+                    if bar is not None:
+                        bar.update(b - a)
             out[region.name] = res.reshape(ptg.shape[:-1])
             self.timings[f"{region.name}/interpol_s"] = self.timings.get(f"{region.name}/interpol_s", 0.0) + \
                 time.perf_counter() - t0
