@@ -27,6 +27,15 @@ import numpy as np
 
 
 def _rss_mib() -> float:
+    """Peak resident set of this process, MiB: VmHWM of /proc/self/status where there is one
+    (``ru_maxrss`` of a spawned child starts from its parent's peak)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 

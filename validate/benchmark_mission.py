@@ -49,6 +49,18 @@ YEAR_DAYS = 365.25
 
 
 def _rss_gib() -> float:
+    """Peak resident set of this process, GiB: VmHWM of /proc/self/status where there is one.
+
+    Not ``ru_maxrss``: a child started by ``subprocess`` (vfork + exec) inherits its
+    parent's peak there, which made every run report the parent's ~1-1.6 GiB.
+    """
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 2**20
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
 
 
