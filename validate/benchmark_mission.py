@@ -241,7 +241,7 @@ def main() -> None:
                     help="Hz; e.g. 32.51 for phases that do not repeat (every pointing computed)")
     ap.add_argument("--ratio-axis-motion", default="stepped", choices=["stepped", "continuous"])
     ap.add_argument("--thread-days", type=float, default=0.5)
-    ap.add_argument("--lengths", type=float, nargs="+", default=[0.25, 0.5, 1.0])
+    ap.add_argument("--lengths", type=float, nargs="+", default=[0.25, 1.0, 3.0])
     ap.add_argument("--tmp", type=Path, default=None, help="output disk (default: a new directory in /tmp)")
     ap.add_argument("--keep", action="store_true")
     ap.add_argument("--out", type=Path, default=Path("validate-out/benchmark_mission"))
