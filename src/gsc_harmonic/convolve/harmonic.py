@@ -215,7 +215,9 @@ class HarmonicEngine:
         for region in self.regions:
             t0 = time.perf_counter()
             interp, dt = self._interp[region.name], self._dtype[region.name]
-            if calls == 1:  # ducc0's output (already divided by the norm) is the result: no copy
+            if n == 0:
+                res = np.empty(0, dtype=np.float64)
+            elif calls == 1:  # ducc0's output (already divided by the norm) is the result: no copy
                 res = interp.interpol(np.ascontiguousarray(flat, dtype=dt))[0]
                 res = res if res.dtype == np.float64 else res.astype(np.float64)
                 if bar is not None:
