@@ -15,7 +15,12 @@ def pool():
 
 
 @pytest.mark.parametrize("dtype, shuffle, level", [(np.float32, True, 1), (np.float64, False, 4)])
-def test_direct_chunks_read_back_through_hdf5_filters(tmp_path, pool, dtype, shuffle, level):
+def test_direct_chunks_read_back_through_hdf5_filters(tmp_path, pool, dtype, shuffle, level, monkeypatch):
+    import gsc_harmonic.hdf5_chunks as hc
+
+    deflated = []  # start of every chunk compressed by our pipeline rather than HDF5's
+    real = hc._deflate
+    monkeypatch.setattr(hc, "_deflate", lambda block, *a: deflated.append(block[0]) or real(block, *a))
     rng = np.random.default_rng(5)
     data = np.cumsum(rng.normal(size=1050))  # float64, cast on write like an ordinary assignment
     with h5py.File(tmp_path / "a.h5", "w") as f:
@@ -27,6 +32,9 @@ def test_direct_chunks_read_back_through_hdf5_filters(tmp_path, pool, dtype, shu
         write_1d(ds, 37, data[37:812], pool)
         write_1d(ds, 0, data[:37], pool)
         write_1d(ds, 812, data[812:], pool)
+        # the whole chunks [100, 800) of the first write and [900, 1000) of the last went through
+        # write_direct_chunk; the partial ones (and the short last chunk) through HDF5
+        assert sorted(deflated) == sorted(data[np.r_[100:800:100, 900]])
         # a chunk's stored bytes are a zlib stream of the (shuffled) values: HDF5's deflate format
         mask, raw = ds.id.read_direct_chunk((200,))
         assert mask == 0

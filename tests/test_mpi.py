@@ -36,16 +36,20 @@ def _cli():
     return [sys.executable, "-m", "gsc_harmonic.cli"]
 
 
-def test_mpirun_two_ranks_matches_serial(tmp_path):
+def _run_parallel_and_serial(tmp_path, args):
+    """``gsc-harmonic run`` under ``mpirun -n 2`` into tmp_path/mpi and serially into tmp_path/serial."""
     mpiexec = _launcher()
     env = dict(os.environ, OMP_NUM_THREADS="1")
     par, ser = tmp_path / "mpi", tmp_path / "serial"
-    r = subprocess.run([mpiexec, "-n", "2", *_cli(), "-q", "run", "--out", str(par), *ARGS], env=env,
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    r = subprocess.run([*_cli(), "-q", "run", "--out", str(ser), *ARGS], env=env, capture_output=True, text=True,
-                       timeout=300)
-    assert r.returncode == 0, r.stderr
+    for cmd, out in (([mpiexec, "-n", "2", *_cli()], par), (_cli(), ser)):
+        r = subprocess.run([*cmd, "-q", "run", "--out", str(out), *args], env=env, capture_output=True, text=True,
+                           timeout=300)
+        assert r.returncode == 0, r.stderr
+    return par, ser
+
+
+def test_mpirun_two_ranks_matches_serial(tmp_path):
+    par, ser = _run_parallel_and_serial(tmp_path, ARGS)
     with h5py.File(par / "tod.h5") as a, h5py.File(ser / "tod.h5") as b:
         assert float(a.attrs["nside"]) == float(b.attrs["nside"])
         for name in ("pointing/theta", "pointing/phi", "pointing/psi", "pointing/pixel"):
@@ -70,16 +74,8 @@ MISSION = ["--set", "scan.preset=\"planck\"", "--set", "scan.sample_rate_hz=1.0"
 def test_mpirun_two_ranks_mission_matches_serial(tmp_path, reuse):
     # 7 periods in 4 chunks: rank 0 computes chunks 0 and 2, rank 1 chunks 1 and 3; rank 0 commits
     # them in order, so every dataset is the serial run's bit for bit
-    mpiexec = _launcher()
-    env = dict(os.environ, OMP_NUM_THREADS="1")
     args = [*MISSION, "--set", f"mission.ring_set_reuse={reuse}", "--set", "mission.write_pointing=true"]
-    par, ser = tmp_path / "mpi", tmp_path / "serial"
-    r = subprocess.run([mpiexec, "-n", "2", *_cli(), "-q", "run", "--out", str(par), *args], env=env,
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    r = subprocess.run([*_cli(), "-q", "run", "--out", str(ser), *args], env=env, capture_output=True, text=True,
-                       timeout=300)
-    assert r.returncode == 0, r.stderr
+    par, ser = _run_parallel_and_serial(tmp_path, args)
     assert not (par / "mission.partial.h5").exists()
     assert json.loads((par / "summary.json").read_text())["mpi_ranks"] == 2
     assert json.loads((ser / "summary.json").read_text())["mpi_ranks"] == 1

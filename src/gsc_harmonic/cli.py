@@ -105,7 +105,6 @@ def _load(args):
 
 
 def _cmd_run(args) -> int:
-    from .io import prepare_output_dir
     from .outputs import write_run
     from .simulate import simulate
 
@@ -120,17 +119,7 @@ def _cmd_run(args) -> int:
     if (args.engine or cfg.engine.kind) == "harmonic":
         _check_memory(cfg)
     comm = _mpi_comm()
-    rank = 0 if comm is None else comm.Get_rank()
-    error = None
-    if rank == 0:
-        try:
-            prepare_output_dir(out, overwrite=args.overwrite or cfg.output.overwrite)
-        except FileExistsError as exc:
-            error = f"{exc} (or pass --overwrite)"
-    if comm is not None:
-        error = comm.bcast(error, root=0)
-    if error:
-        raise FileExistsError(error)
+    _prepare_out(out, args.overwrite or cfg.output.overwrite, comm)
     t0 = time.perf_counter()
     products = simulate(cfg, engine=args.engine, progress=not args.quiet, comm=comm)
     if products is None:  # an MPI rank other than 0: rank 0 writes the products
@@ -150,9 +139,29 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _prepare_out(out: str, overwrite: bool, comm, *, resume: bool = False,
+                 hint: str = "or pass --overwrite") -> None:
+    """Rank 0 prepares the output directory (``resume``: keep what is there); every rank
+    raises the same FileExistsError, with ``hint``, if it may not be used."""
+    from .io import prepare_output_dir
+
+    error = None
+    if comm is None or comm.Get_rank() == 0:
+        if resume:
+            Path(out).mkdir(parents=True, exist_ok=True)
+        else:
+            try:
+                prepare_output_dir(out, overwrite=overwrite)
+            except FileExistsError as exc:
+                error = f"{exc} ({hint})"
+    if comm is not None:
+        error = comm.bcast(error, root=0)
+    if error:
+        raise FileExistsError(error)
+
+
 def _run_mission(args, cfg, out: str) -> int:
     """A full mission (scan.preset = "planck"): streamed chunk by chunk, resumable."""
-    from .io import prepare_output_dir
     from .mission import run_mission
 
     if (args.engine or cfg.engine.kind) != "harmonic":
@@ -161,19 +170,8 @@ def _run_mission(args, cfg, out: str) -> int:
     _check_memory(cfg)
     comm = _mpi_comm()  # chunks split over the ranks; rank 0 writes every file
     rank = 0 if comm is None else comm.Get_rank()
-    error = None
-    if rank == 0:
-        if args.resume:
-            Path(out).mkdir(parents=True, exist_ok=True)
-        else:
-            try:
-                prepare_output_dir(out, overwrite=args.overwrite or cfg.output.overwrite)
-            except FileExistsError as exc:
-                error = f"{exc} (or pass --overwrite, or --resume to continue it)"
-    if comm is not None:
-        error = comm.bcast(error, root=0)
-    if error:
-        raise FileExistsError(error)
+    _prepare_out(out, args.overwrite or cfg.output.overwrite, comm, resume=args.resume,
+                 hint="or pass --overwrite, or --resume to continue it")
     t0 = time.perf_counter()
     try:
         res = run_mission(cfg, out, resume=args.resume, progress=not args.quiet and rank == 0, comm=comm)

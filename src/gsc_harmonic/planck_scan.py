@@ -218,6 +218,17 @@ _BLOCK = 64
 _PIECE = 1 << 14
 
 
+def _run_each(work, items: Sequence, nthreads: int) -> None:
+    """``work(item)`` for every item, on ``nthreads`` threads when there is more than one item
+    (numpy ufuncs and ducc0 release the GIL)."""
+    if nthreads <= 1 or len(items) <= 1:
+        for item in items:
+            work(item)
+    else:
+        with ThreadPoolExecutor(max_workers=nthreads) as pool:
+            list(pool.map(work, items))
+
+
 def _tile_into(ring: NDArray, j0: int, out: NDArray) -> None:
     """Fill ``out`` (n, ...) with ``ring[(j0 + t) % len(ring)]``, t = 0 ... n - 1 (block copies)."""
     nps, n = ring.shape[0], out.shape[0]
@@ -546,12 +557,7 @@ class PlanckScan:
                 if hb is not None:
                     _tile_into(hb.ang2pix(ring[:, :2]), j0, pixel_out[lo - k0:hi - k0])
 
-            if nthreads <= 1 or len(periods) == 1:
-                for i in range(len(periods)):
-                    period_work(i)
-            else:
-                with ThreadPoolExecutor(max_workers=nthreads) as pool:
-                    list(pool.map(period_work, range(len(periods))))
+            _run_each(period_work, range(len(periods)), nthreads)
             return out
         # pieces of at most _PIECE samples, each inside one period: the ~10 temporaries of a piece
         # stay in cache (2**14 samples ran 2.5x faster than 2**17 here)
@@ -568,12 +574,7 @@ class PlanckScan:
             if hb is not None:
                 hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0])
 
-        if nthreads <= 1 or len(pieces) == 1:
-            for piece in pieces:
-                work(piece)
-        else:
-            with ThreadPoolExecutor(max_workers=nthreads) as pool:  # numpy ufuncs release the GIL
-                list(pool.map(work, pieces))
+        _run_each(work, pieces, nthreads)
         return out
 
     # ------------------------------------------------------------ continuous axis
@@ -616,7 +617,8 @@ class PlanckScan:
         start = [np.ascontiguousarray(ab[:-1, h, a]) for h in range(2) for a in range(4)]
         step = [np.ascontiguousarray(ab[1:, h, a] * flip - ab[:-1, h, a]) for h in range(2) for a in range(4)]
 
-        def work(lo: int, hi: int) -> None:
+        def work(piece: tuple[int, int]) -> None:
+            lo, hi = piece
             t = np.arange(lo, hi, dtype=np.float64) / self.sample_rate
             x = t / dt
             j = np.minimum(np.floor(x).astype(np.int64), j1 - 1)
@@ -639,13 +641,7 @@ class PlanckScan:
             if hb is not None:
                 hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0])
 
-        pieces = [(a, min(a + _PIECE, k1)) for a in range(k0, k1, _PIECE)]
-        if nthreads <= 1 or len(pieces) == 1:
-            for piece in pieces:
-                work(*piece)
-        else:
-            with ThreadPoolExecutor(max_workers=nthreads) as pool:
-                list(pool.map(lambda piece: work(*piece), pieces))
+        _run_each(work, [(a, min(a + _PIECE, k1)) for a in range(k0, k1, _PIECE)], nthreads)
 
     @functools.cached_property
     def _phase_table(self) -> tuple[NDArray, NDArray] | None:
