@@ -7,12 +7,21 @@ nside 512: ``validate/compare_systematics.py --paper-resolution``).
 import healpy as hp
 import numpy as np
 import pytest
+from scipy.special import gammaln, ive
 
-from gsc_harmonic.systematics.beam_distortion import DistortionConfig, simulate_distortion
-from gsc_harmonic.systematics.destriping_experiment import DestripingConfig, simulate_destriping
-from gsc_harmonic.systematics.observation import auto_nside, cmb_sky
-from gsc_harmonic.sky.base import Sky
 from gsc_harmonic.analysis.spectra import observed
+from gsc_harmonic.beams.expand import region_beam_alm
+from gsc_harmonic.beams.regions import Region
+from gsc_harmonic.sky.base import Sky
+from gsc_harmonic.systematics.beam_distortion import (
+    DistortionConfig,
+    simulate_distortion,
+)
+from gsc_harmonic.systematics.destriping_experiment import (
+    DestripingConfig,
+    simulate_destriping,
+)
+from gsc_harmonic.systematics.observation import auto_nside, cmb_sky, observe
 
 SMALL = DistortionConfig(n_spin=180, n_samples=180, lmax=127, kmax=8, seed=7)
 
@@ -49,10 +58,95 @@ def test_round_beam_gives_no_difference(runs):
     assert np.max(np.abs(res.maps["difference"][seen])) <= 1e-6 * res.rms_symmetric
 
 
-def test_elliptical_beam_adds_noise(runs):
+def _elliptical_gaussian_b(ell, sigma: float, r: float, k: int) -> np.ndarray:
+    """|b_lk| sqrt(4 pi / (2l + 1)) / integral J of the elliptical Gaussian of beams.analytic, for even k >= 0.
+
+    b_lk = integral J Y*_lk dOmega (docs/conventions.md #10).  Near the axis Y_lk = sqrt((2l+1)/4pi) d^l_k0(theta)
+    e^(ik phi) with |d^l_k0| ~ J_k(L theta), L^2 = l(l+1), so b_lk is the k-th azimuthal harmonic of the flat-sky
+    Fourier transform of J, 2 pi sigma_a sigma_b exp(-L^2 [sigma_a^2 cos^2 phi_L + sigma_b^2 sin^2 phi_L] / 2)
+    = 2 pi sigma^2 exp(-a - z cos 2 phi_L), a = L^2 sigma^2 (r + 1/r) / 4, z = L^2 sigma^2 (r - 1/r) / 4, whose
+    k-th harmonic is (-1)^(k/2) e^-a I_(k/2)(z).  The factor sqrt((l+k)! / (l-k)!) / L^k makes the leading small-theta
+    term exact (d^l_k0 ~ sqrt((l+k)!/(l-k)!) theta^k / (2^k k!), not (L theta)^k / (2^k k!)): for k = 2 it is
+    sqrt(1 - 2 / (l(l+1))), 0.82 at l = 2.  What is left is O(sigma^2) ~ 1e-5.
+    """
+    ell = np.asarray(ell, dtype=np.float64)
+    out = np.zeros_like(ell)
+    ok = ell >= k
+    lk = ell[ok]
+    l2 = lk * (lk + 1.0) * sigma ** 2
+    a, z = l2 * (r + 1.0 / r) / 4.0, l2 * (r - 1.0 / r) / 4.0
+    exact = np.exp(0.5 * (gammaln(lk + k + 1) - gammaln(lk - k + 1)) - 0.5 * k * np.log(lk * (lk + 1.0))) if k else 1.0
+    out[ok] = exact * ive(k // 2, z) * np.exp(z - a)  # ive(n, z) = I_n(z) e^-z
+    return out
+
+
+@pytest.fixture(scope="module")
+def streams_r13(sky):
+    cfg = DistortionConfig(**{**SMALL.__dict__, "axis_ratio": 1.3})
+    obs = observe(cfg.geometry(), sky, cfg.patterns(), cfg.settings(), cfg.output_nside(), keep_tod=True)
+    return cfg, obs.tod["symmetric"], obs.tod["elliptical"]
+
+
+@pytest.mark.parametrize("k", [0, 2, 4])
+def test_elliptical_beam_coefficients_are_the_analytic_ones(k):
+    # The project's expansion (beams.expand) of the r = 1.3 beam against the closed form above, for the axis
+    # ratio as stated: 1e-4 of |b_lk| covers the O(sigma^2) ~ 1e-5 of the flat-sky form (measured 3e-7, 5e-6,
+    # 3e-5 for k = 0, 2, 4).  Beams whose axes were r^2 (or sigma_a = sigma r) would be off by ~100 % at k = 2.
+    cfg = DistortionConfig(**{**SMALL.__dict__, "axis_ratio": 1.3})
+    lmax = cfg.lmax
+    blm, integral = region_beam_alm(Region("elliptical", cfg.patterns()["elliptical"], 0.0, np.pi), lmax, 4)
+    ell = np.arange(max(k, 1), lmax + 1)
+    ours = np.abs(blm[hp.Alm.getidx(lmax, ell, k)]) * np.sqrt(4 * np.pi / (2 * ell + 1)) / integral
+    sigma = cfg.fwhm_rad / np.sqrt(8 * np.log(2))
+    np.testing.assert_allclose(ours, _elliptical_gaussian_b(ell, sigma, 1.3, k), rtol=1e-4, atol=0)
+
+
+def test_added_noise_matches_the_first_order_prediction(sky, streams_r13):
+    # What is measured: the rms over all samples of the stream difference (elliptical - symmetric) over that of
+    # the symmetric stream.  Each sample is G = sum_lmk s_lm D^l_mk(R) b_lk / N (docs/conventions.md #10-#11,
+    # N = integral J), so with B_lk = b_lk sqrt(4 pi / (2l+1)) / N and an isotropic sky of power C_l, at EVERY
+    # orientation R (D^l is unitary, so the scan's psi distribution drops out)
+    #     <G^2> = sum_l (2l+1)/(4 pi) C_l sum_k |B_lk|^2.
+    # The difference beam has B_l,+-2 = B^ell_l2 (first order in eps = r - 1; |B_l,-2| = |B_l2| for a real beam)
+    # and O(eps^2) in B_l0 and B_l,+-4, hence, first order,
+    #     rms(diff) / rms(sym) = sqrt( sum_l (2l+1) C_l 2 |B^ell_l2|^2 / sum_l (2l+1) C_l B_l^2 ),
+    # B_l = exp(-l(l+1) sigma^2 / 2).  C_l is this realisation's sum_m |a_lm|^2 / (2l+1) (the model's C_l gives
+    # 6.39e-3: one realisation's cosmic variance at l <= 127, where the difference (weight ~l^4) and the CMB rms
+    # sample different l, moves the ratio by 5 %).  Measured 6.740e-3; first order 6.636e-3 (-1.5 %: the
+    # neglected k = 0, +-4 terms), with |k| <= 4 6.740e-3.  Tolerances: first order 5 % (the 1.5 % above plus the
+    # samples' uneven sky coverage, < 1 %: 0.6 % on the symmetric rms alone); with |k| <= 4 1 %.  Beam axes
+    # sigma r, sigma / r (an r -> r^2 bug) give 1.45e-2; b_lk of k > 0 wrong by sqrt(2) give 9.4e-3.
+    cfg, sym, ell_stream = streams_r13
+    measured = np.std(ell_stream - sym) / np.std(sym)
+    lmax = cfg.lmax
+    ell = np.arange(lmax + 1)
+    cl = hp.alm2cl(sky.alm(lmax))
+    sigma = cfg.fwhm_rad / np.sqrt(8 * np.log(2))
+    r = cfg.axis_ratio
+    w = (2 * ell + 1) * cl
+    b_sym = np.exp(-0.5 * ell * (ell + 1) * sigma ** 2)
+    signal = np.sum(w * b_sym ** 2)
+    b2 = _elliptical_gaussian_b(ell, sigma, r, 2)
+    first = np.sqrt(np.sum(w * 2 * b2 ** 2) / signal)
+    d0 = _elliptical_gaussian_b(ell, sigma, r, 0) - b_sym
+    b4 = _elliptical_gaussian_b(ell, sigma, r, 4)
+    full = np.sqrt(np.sum(w * (d0 ** 2 + 2 * b2 ** 2 + 2 * b4 ** 2)) / signal)
+    assert measured == pytest.approx(first, rel=0.05)
+    assert measured == pytest.approx(full, rel=0.01)
+
+
+def test_elliptical_beam_adds_noise(runs, streams_r13):
+    # The maps (what the paper quotes): binning into 3.7-degree pixels (nside 16) averages each pixel's samples,
+    # which lowers the difference, whose power sits at l ~ 100-127 (weight l^4 C_l), more than the CMB map, whose
+    # rms comes from lower l: the map ratio (measured 3.06e-3) is below the stream ratio of the test above
+    # (6.74e-3, predicted analytically there), by a factor 0.45.  Bounds 1/3 ... 1 of the stream ratio: the binning
+    # lowers the difference more than the CMB, and by less than a factor 3 at this nside.  These bounds are loose;
+    # the size of the added noise is pinned through the streams, against the analytic prediction above.
     res = runs[1.3]
-    assert res.rms_difference > 1e-3 * res.rms_symmetric
-    assert res.rms_difference < 0.2 * res.rms_symmetric
+    _, sym, ell_stream = streams_r13
+    stream_ratio = np.std(ell_stream - sym) / np.std(sym)
+    map_ratio = res.rms_difference / res.rms_symmetric
+    assert stream_ratio / 3 < map_ratio < stream_ratio
     assert np.all(np.isfinite(res.cl_difference)) and np.all(res.cl_difference[2:] > 0)
 
 

@@ -1,4 +1,12 @@
-"""Reference 30 GHz pattern: every target of beams.reference.REFERENCE_TARGETS re-measured from the model."""
+"""Reference 30 GHz pattern: every target of beams.reference.REFERENCE_TARGETS re-measured from the model.
+
+Most of these tests confirm a calibration, not a prediction: the stand-in pattern was built to meet the
+paper's numbers.  D = 49.36 dBi, FWHM = 33' and the 0.5 / 0.6 / 1.0 % band fractions were solved for
+(solve_reference_parameters; the solver itself is tested on other targets in tests/test_reference_solver.py),
+and the 2a / 1a levels, the -90 dB backlobe and the cross-polar ranges were set by hand to meet their
+targets.  The tests say so in their names or comments; docs/reproduction.md lists which agreements with
+the paper are built in this way.
+"""
 from __future__ import annotations
 
 import dataclasses
@@ -39,7 +47,8 @@ def _check(name: str, value: float) -> None:
 
 
 @pytest.mark.parametrize("name", sorted(REFERENCE_TARGETS))
-def test_reference_meets_target(props, name):
+def test_calibrated_reference_meets_target(props, name):
+    # Calibration check (built in, not a prediction): the five solved targets and the hand-set ones.
     # Tolerances (REFERENCE_TARGETS): D within 0.1 dB, FWHM within 1', band
     # fractions within 10 % of the paper's round numbers, 2a in the quoted
     # 0.1-0.2 %, 2a peak -60 +- 2 dB at theta 90 +- 5 deg, 1a peak -60 +- 3 dB,
@@ -47,7 +56,8 @@ def test_reference_meets_target(props, name):
     _check(name, props[name])
 
 
-def test_reference_solved_targets_are_tight(props):
+def test_calibration_solved_targets_are_tight(props):
+    # Calibration check of the shipped solution (the solver on other targets: tests/test_reference_solver.py).
     # The five solved quantities were solved to ~1e-12; any drift means the
     # hard-coded parameters and the model no longer match (re-solve).
     assert props["directivity_dbi"] == pytest.approx(49.36, abs=1e-6)
@@ -161,6 +171,7 @@ def pol_props(pattern) -> dict:
 
 @pytest.mark.parametrize("name", sorted(REFERENCE_POL_TARGETS))
 def test_reference_meets_polarization_target(pol_props, name):
+    """Calibration check: the cross-polar parameters were set by hand to land in these ranges."""
     lo, hi = REFERENCE_POL_TARGETS[name]["range"]
     assert lo <= pol_props[name] <= hi, (name, pol_props[name])
 

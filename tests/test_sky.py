@@ -28,7 +28,8 @@ def galaxy() -> Sky:
 # ---------------------------------------------------------------- galaxy30 --
 
 @pytest.mark.parametrize("key", sorted(PAPER_STATISTICS))
-def test_galaxy_statistics_match_paper(galaxy, key):
+def test_galaxy_calibration_matches_paper_statistics(galaxy, key):
+    """Calibration check, not a prediction: the amplitudes were fitted to these statistics (sky/galaxy.py)."""
     # Paper Sect. 2.3 targets; the calibration puts seed 1234 within 6 %,
     # the test allows +-20 % (the calibration's stated tolerance).
     stats = galaxy_statistics(galaxy, nside=128)
@@ -61,7 +62,8 @@ def test_galaxy_deterministic_and_seed_dependent(galaxy):
     other = galaxy30(seed=1)
     diff = np.abs(other.map(128) - galaxy.map(128))
     assert diff.max() > 1.0e-5  # the random structure differs by > 10 uK somewhere
-    # another seed is statistically the same Galaxy: within +-35 % of the paper
+    # another seed is statistically the same Galaxy: within +-35 % of the paper (also a calibration check:
+    # seeds 1..7 were in the fit, with weight 1; sky/galaxy.py)
     stats = galaxy_statistics(other)
     for key, target in PAPER_STATISTICS.items():
         assert abs(stats[key] / target - 1.0) < 0.35, (key, stats[key], target)
