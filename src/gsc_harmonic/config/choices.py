@@ -6,6 +6,8 @@ __all__ = [
     "COPOL_AXES",
     "SKY_SOURCES",
     "POL_CONVENTIONS",
+    "FILL_RULES",
+    "SKY_MIN_NSIDE",
     "FITS_SUFFIXES",
     "GRASP_SUFFIXES",
     "COORDS",
@@ -27,6 +29,17 @@ COPOL_AXES: tuple[str, ...] = ("x", "y")
 SKY_SOURCES: tuple[str, ...] = ("spot_ngp", "slab_ecliptic", "slab_galactic", "galaxy30", "galaxy30_pol", "cmb_pol")
 #: Q/U sign conventions of a FITS sky without a POLCCONV keyword (``sky.pol_convention``).
 POL_CONVENTIONS: tuple[str, ...] = ("COSMO", "IAU")
+#: What a FITS sky's NaN, inf and UNSEEN pixels become (``sky.fill``): ``"none"`` refuses them.
+FILL_RULES: tuple[str, ...] = ("none", "mean", "zero")
+_GALAXY_LOW_NSIDE = ("below it the band limit 3 nside - 1 cuts the Galactic disk so hard that the map rings below "
+                     "0 K for every seed (measured in gsc_harmonic.sky.galaxy)")
+#: Smallest ``sky.nside`` of a built-in sky, and why (a sky not listed is valid from nside 1: the slabs hold
+#: pixels at every nside and cmb_pol's a_lm are finite from lmax = 2).
+SKY_MIN_NSIDE: dict[str, tuple[int, str]] = {
+    "galaxy30": (16, _GALAXY_LOW_NSIDE),
+    "galaxy30_pol": (16, _GALAXY_LOW_NSIDE),
+    "spot_ngp": (16, "the 5-degree spot around the pole holds no pixel centre below it: the sky would be 0 K"),
+}
 #: File-name endings accepted as a FITS sky map (case-insensitive).
 FITS_SUFFIXES: tuple[str, ...] = (".fits", ".fits.gz", ".fit")
 #: File-name endings accepted as a GRASP pattern file (case-insensitive).

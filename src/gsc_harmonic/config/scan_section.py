@@ -107,7 +107,8 @@ class ScanConfig:
         Planck preset: spin axis to line of sight, degrees, ``0 < . < 180``.
         Planck: 85.
     spin_rpm : float
-        Planck preset: spin rate, revolutions per minute, > 0.  Planck: 1.
+        Planck preset: spin rate, revolutions per minute, > 0, with at least
+        2 samples per spin (``sample_rate_hz * 60 / spin_rpm >= 2``).  Planck: 1.
     sample_rate_hz : float
         Planck preset: detector sampling frequency, Hz, > 0.  LFI 30 GHz: 32.5.
     pointing_period_s : float
@@ -210,6 +211,10 @@ class ScanConfig:
             raise ConfigError("a pointing period must hold at least one sample "
                               f"(sample_rate_hz = {self.sample_rate_hz!r})",
                               key=f"{s}.pointing_period_s", value=self.pointing_period_s)
+        if self.sample_rate_hz * 60.0 / self.spin_rpm < 2.0:  # one sample per spin sees one point of the circle
+            raise ConfigError("a spin must hold at least 2 samples (sample_rate_hz >= 2 spin_rpm / 60, the "
+                              f"Nyquist rate of the spin; sample_rate_hz = {self.sample_rate_hz!r})",
+                              key=f"{s}.spin_rpm", value=self.spin_rpm)
 
     def _check_detectors(self) -> None:
         s = self._section

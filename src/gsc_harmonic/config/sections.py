@@ -13,9 +13,9 @@ from typing import ClassVar, Sequence
 from .checks import (ConfigError, _REGION_NAME_RE, _as_bool, _as_float, _as_int, _as_str, _check_choice,
                      _check_power_of_two, _check_range, _float_list, _int_list, _is_power_of_two, _set, _str_list,
                      _type_name)
-from .choices import (COMPRESSIONS, COORDS, COPOL_AXES, DEFAULT_REGION_NAMES, ENGINE_KINDS, FITS_SUFFIXES,
-                      GRASP_FILE_KEYS, GRASP_SUFFIXES, PATTERNS, POL_CONVENTIONS, PRECISIONS, SKY_SOURCES,
-                      _is_fits_path)
+from .choices import (COMPRESSIONS, COORDS, COPOL_AXES, DEFAULT_REGION_NAMES, ENGINE_KINDS, FILL_RULES,
+                      FITS_SUFFIXES, GRASP_FILE_KEYS, GRASP_SUFFIXES, PATTERNS, POL_CONVENTIONS, PRECISIONS,
+                      SKY_MIN_NSIDE, SKY_SOURCES, _is_fits_path)
 from .scan_section import ScanConfig
 
 __all__ = ["BeamConfig", "SkyConfig", "RegionEngineConfig", "EngineConfig", "OutputConfig", "MissionConfig",
@@ -176,13 +176,24 @@ class SkyConfig:
         Seed of the synthetic Galaxy and of the CMB realisation, >= 0.
     nside : int
         HEALPix nside of the synthetic skies, a power of 2 (``cmb_pol``: band
-        limit ``3 nside - 1``, at most 2000, the CMB tables' end).
+        limit ``3 nside - 1``, at most 2000, the CMB tables' end).  At least
+        16 for ``galaxy30``, ``galaxy30_pol`` (below it the band-limited Galaxy
+        is negative for every seed; at 16 a seed whose map still dips below
+        0 K is refused when the sky is built, from 32 every seed tested is
+        positive: :mod:`gsc_harmonic.sky.galaxy`) and ``spot_ngp`` (below it
+        the 5-degree spot holds no pixel); the slabs and ``cmb_pol`` from 1.
     pol_convention : str
         Q/U convention of a polarized FITS map whose header has no POLCCONV:
         ``"COSMO"`` (healpy's, the package's own; default) or ``"IAU"`` (U is
         negated on reading); a header's POLCCONV wins (upper-cased).
     cmb_r : float
         Tensor-to-scalar ratio of ``"cmb_pol"``, >= 0 (k = 0.05 Mpc^-1, n_t = 0).
+    fill : str
+        NaN, inf and ``UNSEEN`` pixels of a FITS sky: ``"none"`` (default:
+        refused, the error names the file and the count), ``"mean"`` (each
+        field's mean of its valid pixels) or ``"zero"`` (0 K); filled pixels
+        are counted in the log.  A FITS-only option: an error for a built-in
+        sky.
     """
 
     _section: ClassVar[str] = "sky"
@@ -193,10 +204,12 @@ class SkyConfig:
     nside: int = 128
     pol_convention: str = "COSMO"
     cmb_r: float = 0.0
+    fill: str = "none"
 
     def __post_init__(self) -> None:
         s = self._section
         _set(self, "source", _as_str(f"{s}.source", self.source))
+        _set(self, "fill", _as_str(f"{s}.fill", self.fill).lower())
         _set(self, "coord", _as_str(f"{s}.coord", self.coord).upper())
         _set(self, "seed", _as_int(f"{s}.seed", self.seed))
         _set(self, "nside", _as_int(f"{s}.nside", self.nside))
@@ -210,7 +223,12 @@ class SkyConfig:
         _check_choice(f"{s}.coord", self.coord, COORDS)
         _check_range(f"{s}.seed", self.seed, 0)
         _check_power_of_two(f"{s}.nside", self.nside)
+        low, why = SKY_MIN_NSIDE.get(self.source, (1, ""))
+        if self.nside < low:
+            raise ConfigError(f"sky.source = {self.source!r} needs nside >= {low}: {why}", key=f"{s}.nside",
+                              value=self.nside)
         _check_choice(f"{s}.pol_convention", self.pol_convention, POL_CONVENTIONS)
+        _check_choice(f"{s}.fill", self.fill, FILL_RULES)
         _check_range(f"{s}.cmb_r", self.cmb_r, 0.0)
         # options of one kind of sky given for another would be silently ignored: refuse them
         if self.cmb_r != 0.0 and self.source != "cmb_pol":
@@ -219,6 +237,9 @@ class SkyConfig:
         if self.pol_convention != "COSMO" and self.source in SKY_SOURCES:
             raise ConfigError(f"applies to a FITS sky without POLCCONV only; the built-in sky {self.source!r} "
                               "is COSMO by construction", key=f"{s}.pol_convention", value=self.pol_convention)
+        if self.fill != "none" and self.source in SKY_SOURCES:
+            raise ConfigError(f"applies to a FITS sky's NaN/inf/UNSEEN pixels only; the built-in sky {self.source!r} "
+                              "has none", key=f"{s}.fill", value=self.fill)
 
     @property
     def is_file(self) -> bool:

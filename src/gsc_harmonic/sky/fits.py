@@ -3,13 +3,20 @@
 Everything a file can get wrong is checked here, at the boundary, and every
 error names the file:
 
+* **the file** -- it must be a regular file: a directory, a FIFO or a device is
+  refused from its ``stat`` before anything opens it (opening a FIFO would wait
+  for a writer forever);
+* **the table** -- HDU 1 must be a binary table (healpy's layout): a file with an
+  image only, or an image in HDU 1, is refused, and so is a table whose data the
+  file does not hold in full (a truncated file) or whose column holds text;
 * **pixelisation** -- the column must hold ``12 nside**2`` pixels; NEST files are
   reordered to RING by :func:`healpy.read_map` from the ``ORDERING`` keyword;
 * **frame** -- ``COORDSYS`` in the header (``G``/``GALACTIC``, ``E``/``ECLIPTIC``,
   ``C``/``CELESTIAL``/``Q``/``EQUATORIAL``), else the ``coord`` argument; a header
   and an argument that disagree are an error, and so is a file with neither;
 * **bad pixels** -- NaN, inf and ``UNSEEN`` pixels are an error unless a fill
-  rule is asked for (``fill="mean"`` or ``fill="zero"``);
+  rule is asked for (``fill="mean"`` or ``fill="zero"``; the configuration's
+  ``sky.fill``);
 * **units** -- ``TUNIT<n>`` of the column read: ``K``, ``K_RJ``, ``mK``, ``uK``
   (or ``muK``), optionally with an ``_RJ`` suffix, case-insensitive; values are
   converted to kelvin.  Any other unit (``K_CMB`` included: this package works in
@@ -75,9 +82,11 @@ switched on silently: the caller asks for it.  Conventions
 """
 from __future__ import annotations
 
+import gzip
 import logging
 import os
-from typing import Literal
+import stat
+from typing import Any, Literal, NamedTuple
 
 import healpy as hp
 from astropy.io import fits as afits
@@ -88,7 +97,8 @@ from .base import Sky
 
 log = logging.getLogger(__name__)
 
-__all__ = ["read_fits_sky", "normalise_coord", "unit_to_kelvin", "normalise_pol_convention", "POL_CONVENTIONS"]
+__all__ = ["read_fits_sky", "check_fits_sky_file", "TableField", "normalise_coord", "unit_to_kelvin",
+           "normalise_pol_convention", "POL_CONVENTIONS"]
 
 _COORD_ALIASES: dict[str, str] = {
     "G": "G", "GALACTIC": "G",
@@ -100,6 +110,25 @@ _COORD_ALIASES: dict[str, str] = {
 POL_CONVENTIONS: tuple[str, ...] = ("COSMO", "IAU")
 #: names of the fields read by ``pol=True``
 _TQU = ("T", "Q", "U")
+#: FITS binary-table format letters of numbers a map column may hold (integers and reals)
+_NUMERIC_TFORMS = frozenset("BIJKED")
+_FITS_BLOCK = 2880  # bytes: a FITS file is made of such blocks
+_FILE_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+               (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+class _TableError(ValueError):
+    """A table check's own finding (re-raised as a ValueError; astropy's errors are wrapped)."""
+
+
+class TableField(NamedTuple):
+    """One map field of a HEALPix table (HDU 1): column name, number of values, FITS format, full sky or not."""
+
+    name: str
+    n_values: int
+    tform: str
+    full_sky: bool
+
 
 # Multiplicative factor to kelvin (Rayleigh-Jeans antenna temperature).
 _UNIT_TO_K: dict[str, float] = {
@@ -169,6 +198,47 @@ def _fill_bad(m: NDArray[np.float64], bad: NDArray[np.bool_], fill: str, source:
     return out
 
 
+def _require_regular_file(path: str, source: str) -> None:
+    """Refuse a missing path and anything but a regular file, from ``os.stat`` (nothing is opened)."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{source}: no such file") from None
+    except OSError as exc:
+        raise OSError(f"{source}: cannot stat the file: {exc.strerror or exc}") from exc
+    if stat.S_ISREG(st.st_mode):
+        return
+    kind = next((name for test, name in _FILE_KINDS if test(st.st_mode)), "not a regular file")
+    error = IsADirectoryError if stat.S_ISDIR(st.st_mode) else OSError
+    raise error(f"{source}: is {kind}; a FITS sky must be a regular file (a HEALPix map in a binary table)")
+
+
+def _describe_hdu(hdu: Any) -> str:
+    """``"a 2-D image of 20 x 10 values (PrimaryHDU)"`` or ``"an empty PrimaryHDU"``: what an HDU holds."""
+    kind, naxis = type(hdu).__name__, int(hdu.header.get("NAXIS", 0) or 0)
+    if isinstance(hdu, (afits.PrimaryHDU, afits.ImageHDU)):
+        if naxis == 0:
+            return f"an empty {kind} (no data)"
+        dims = " x ".join(str(hdu.header.get(f"NAXIS{i}", "?")) for i in range(1, naxis + 1))
+        return f"a {naxis}-D image of {dims} values ({kind})"
+    return f"a {kind}"
+
+
+def _truncation(path: str) -> str:
+    """A note when the file's size is not whole FITS blocks or its gzip stream ends early (a cut copy), else ``""``."""
+    if path.lower().endswith(".gz"):
+        try:
+            with gzip.open(path, "rb") as f:
+                while f.read(1 << 20):
+                    pass
+        except (EOFError, OSError) as exc:
+            return f"; its gzip stream is cut short or corrupt ({exc}): truncated?"
+        return ""
+    size = os.path.getsize(path)
+    return (f"; the file's {size} bytes are not whole {_FITS_BLOCK}-byte FITS blocks: truncated?"
+            if size % _FITS_BLOCK else "")
+
+
 def _read_column(path: str, field: int, source: str) -> tuple[NDArray[np.float64], dict]:
     """Column ``field`` of a HEALPix FITS table (RING, float64, own copy) and its header (upper-case keys)."""
     try:
@@ -179,8 +249,9 @@ def _read_column(path: str, field: int, source: str) -> tuple[NDArray[np.float64
                 f"{source}: invalid HEALPix map: the column does not hold 12*nside**2 pixels ({exc})"
             ) from exc
         raise ValueError(f"{source}: cannot read a HEALPix map from field {field}: {exc}") from exc
-    except (OSError, IndexError, KeyError, TypeError) as exc:
-        raise ValueError(f"{source}: cannot read a HEALPix map from field {field}: {exc}") from exc
+    except (OSError, EOFError, IndexError, KeyError, TypeError) as exc:
+        raise ValueError(f"{source}: cannot read a HEALPix map from field {field} (truncated or corrupt file?): "
+                         f"{exc}") from exc
     header = {str(k).upper(): v for k, v in header_list}
     m = np.array(raw, dtype=np.float64)  # native byte order, own copy
     if m.ndim != 1 or not hp.isnpixok(m.size):
@@ -227,7 +298,6 @@ def _unit_scale(header: dict, field: int, source: str) -> tuple[object, float]:
         raise ValueError(f"{source}: {exc}") from exc
 
 
-
 def normalise_pol_convention(value: str, *, what: str = "polarization convention") -> str:
     """``"COSMO"`` or ``"IAU"`` from a POLCCONV value or an argument (case-insensitive, blanks ignored).
 
@@ -242,19 +312,90 @@ def normalise_pol_convention(value: str, *, what: str = "polarization convention
     return key
 
 
-def _table_fields(path: str, source: str) -> list[tuple[str, int]]:
-    """(name, number of values) of each map field of HDU 1 (the pixel-index column of a partial sky left out)."""
+_TABLE_HINT = "a HEALPix map is a binary table in HDU 1 whose columns hold 12*nside**2 pixels (healpy.write_map)"
+
+
+def _table_fields(path: str, source: str) -> list[TableField]:
+    """The map fields of HDU 1 (a partial sky's pixel-index column left out), checked from the headers.
+
+    HDU 1 must be a binary table whose data the file holds in full; a full-sky
+    table's fields must hold ``12 nside**2`` values.  Only headers are read.
+    """
     try:
-        with afits.open(path, memmap=True) as hdul:  # header only: sizes from NAXIS2 and each TFORM's repeat
-            hdu = hdul[1]
+        with afits.open(path, memmap=False, lazy_load_hdus=True) as hdul:
+            try:
+                hdu = hdul[1]
+            except IndexError:
+                raise _TableError(f"{source}: no HDU 1; the file holds only {_describe_hdu(hdul[0])}: "
+                                  f"{_TABLE_HINT}{_truncation(path)}") from None
+            if not isinstance(hdu, afits.BinTableHDU):
+                raise _TableError(f"{source}: HDU 1 is {_describe_hdu(hdu)}, not a binary table: {_TABLE_HINT}")
             header = hdu.header
             partial = (str(header.get("OBJECT", "")).strip().upper() == "PARTIAL"
                        or str(header.get("INDXSCHM", "")).strip().upper() == "EXPLICIT")
             rows = int(header["NAXIS2"])
-            out = [(str(c.name), rows * int(getattr(c.format, "repeat", 1) or 1)) for c in hdu.columns]
-    except (OSError, IndexError, KeyError, TypeError, AttributeError, ValueError) as exc:
-        raise ValueError(f"{source}: cannot read the HEALPix table in HDU 1: {exc}") from exc
-    return out[1:] if partial else out
+            out = [TableField(str(c.name), rows * int(getattr(c.format, "repeat", 1) or 1), str(c.format),
+                              not partial) for c in hdu.columns]
+            need = int(header["NAXIS1"]) * rows + int(header.get("PCOUNT", 0) or 0)
+            start = int(hdul.fileinfo(1)["datLoc"])
+            if not path.lower().endswith(".gz") and start + need > os.path.getsize(path):
+                raise _TableError(f"{source}: truncated: HDU 1's table needs {need} bytes of data from byte {start}, "
+                                  f"but the file ends at byte {os.path.getsize(path)}")
+    except _TableError as exc:
+        raise ValueError(str(exc)) from None
+    except (OSError, EOFError, IndexError, KeyError, TypeError, AttributeError, ValueError) as exc:
+        raise ValueError(f"{source}: not a readable FITS file ({type(exc).__name__}: {exc}); {_TABLE_HINT}") from exc
+    out = out[1:] if partial else out
+    if not out:
+        raise ValueError(f"{source}: HDU 1 is a binary table without map columns: {_TABLE_HINT}")
+    return out
+
+
+def _check_field(fields: list[TableField], field: int, source: str) -> None:
+    """Refuse a field index past the table's map fields, a column of text, a full sky without 12 nside**2 values."""
+    if field >= len(fields):
+        raise ValueError(f"{source}: field {field}: the table has {len(fields)} map field(s) "
+                         f"({', '.join(f.name for f in fields)}), numbered from 0")
+    f = fields[field]
+    letter = f.tform.lstrip("0123456789")[:1].upper()
+    if letter not in _NUMERIC_TFORMS:
+        raise ValueError(f"{source}: field {field} (column {f.name!r}) has FITS format {f.tform!r}, not numbers "
+                         "(a map column holds integers or reals: B, I, J, K, E, D)")
+    if f.full_sky and not (f.n_values >= 12 and hp.isnpixok(f.n_values)):
+        raise ValueError(f"{source}: invalid HEALPix map: field {field} (column {f.name!r}) holds {f.n_values} "
+                         "values, not 12*nside**2 for an nside >= 1 (12, 48, 192, 768, ...)")
+
+
+def check_fits_sky_file(path: str | os.PathLike) -> list[TableField]:
+    """Check, from its ``stat`` and headers only, that ``path`` can be a HEALPix FITS sky.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (``sky.source``).
+
+    Returns
+    -------
+    list of TableField
+        The map fields of HDU 1 (name, number of values, FITS format, full
+        sky or not); a partial sky's pixel-index column is left out.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` does not exist.
+    IsADirectoryError, OSError
+        If it is a directory, a FIFO, a device or a socket (refused before
+        anything opens it: a FIFO would block).
+    ValueError
+        Not a FITS file, no binary table in HDU 1 (an image instead), a
+        truncated file or a table without map columns.  Each message names
+        the file.
+    """
+    path = os.fspath(path)
+    source = f"FITS sky {path!r}"
+    _require_regular_file(path, source)
+    return _table_fields(path, source)
 
 
 def _checked_pixels(m: NDArray[np.float64], fill: str | None, where: str) -> NDArray[np.float64]:
@@ -265,8 +406,8 @@ def _checked_pixels(m: NDArray[np.float64], fill: str | None, where: str) -> NDA
     if nbad:
         if fill is None:
             raise ValueError(
-                f"{where}: {nbad} of {m.size} pixels are NaN/inf/UNSEEN; "
-                "pass fill='mean' or fill='zero' to accept a fill rule"
+                f"{where}: {nbad} of {m.size} pixels are NaN/inf/UNSEEN; to fill them set sky.fill = \"mean\" "
+                "or \"zero\" (read_fits_sky: fill='mean' or fill='zero')"
             )
         m = _fill_bad(m, bad, fill, where)
         log.warning("%s: filled %d NaN/inf/UNSEEN pixels with fill=%r", where, nbad, fill)
@@ -296,13 +437,13 @@ def _pol_convention_of(header: dict, pol_convention: str | None, default_pol_con
     return "COSMO"
 
 
-def _read_tqu(path: str, source: str, fill: str | None) -> tuple[NDArray[np.float64], dict, list]:
-    """T, Q, U (3, npix) in K from fields 0, 1, 2, the table's header and the three units."""
-    fields = _table_fields(path, source)
+def _read_tqu(path: str, source: str, fill: str | None,
+              fields: list[TableField]) -> tuple[NDArray[np.float64], dict, list]:
+    """T, Q, U (3, npix) in K from fields 0, 1, 2 (of ``fields``, HDU 1's), the table's header and the three units."""
     if len(fields) < 3:
         raise ValueError(f"{source}: field {len(fields)} ({_TQU[len(fields)]}): the table has {len(fields)} "
-                         f"field(s) ({', '.join(n for n, _ in fields)}); pol=True needs T, Q, U in fields 0, 1, 2")
-    (name0, n0) = fields[0]
+                         f"field(s) ({', '.join(f.name for f in fields)}); pol=True needs T, Q, U in fields 0, 1, 2")
+    name0, n0 = fields[0].name, fields[0].n_values
     for i in (1, 2):
         if fields[i][1] != n0:
             raise ValueError(f"{source}: field {i} ({_TQU[i]}, {fields[i][0]!r}) holds {fields[i][1]} values but "
@@ -310,6 +451,7 @@ def _read_tqu(path: str, source: str, fill: str | None) -> tuple[NDArray[np.floa
     maps, units, header = [], [], {}
     for i in range(3):
         where = f"{source}, field {i} ({_TQU[i]})"
+        _check_field(fields, i, source)
         m, h = _read_column(path, i, where)
         header = header or h
         unit, scale = _unit_scale(h, i, where)
@@ -410,8 +552,12 @@ def read_fits_sky(
     ------
     FileNotFoundError
         If ``path`` does not exist.
+    IsADirectoryError, OSError
+        If ``path`` is a directory, a FIFO, a device or a socket (refused from
+        its ``stat``, before it is opened: :func:`check_fits_sky_file`).
     ValueError
-        Invalid pixel count, unreadable table, missing or conflicting frame or
+        Not a FITS file, no binary table in HDU 1 (e.g. an image), a truncated
+        file, a column of text, invalid pixel count, unreadable table, missing or conflicting frame or
         polarization convention, bad pixels without a fill rule, unsupported
         unit, T, Q, U columns of different lengths, fewer than three fields for
         ``pol=True``, a polarized-only option for an intensity read.  Each
@@ -419,14 +565,13 @@ def read_fits_sky(
     """
     path = os.fspath(path)
     source = f"FITS sky {path!r}"
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"{source}: no such file")
     if not isinstance(field, (int, np.integer)) or isinstance(field, bool) or field < 0:
         raise ValueError(f"{source}: field must be a non-negative int, not {field!r}")
     if pol not in (True, False, "auto"):
         raise ValueError(f"{source}: pol must be True, False or 'auto', not {pol!r}")
+    fields = check_fits_sky_file(path)  # a regular file holding a HEALPix table, from stat and headers only
     if pol == "auto":
-        n_fields = len(_table_fields(path, source))
+        n_fields = len(fields)
         pol = n_fields >= 3
         if not pol and pol_convention is not None:
             raise ValueError(f"{source}: field {field} (T): pol_convention={pol_convention!r} is a polarized-only "
@@ -436,6 +581,7 @@ def read_fits_sky(
         if pol_convention is not None:
             raise ValueError(f"{source}: field {field} (T): pol_convention={pol_convention!r} is a polarized-only "
                              "option; pass pol=True to read T, Q, U")
+        _check_field(fields, int(field), source)
         m, header = _read_column(path, int(field), source)
         frame = _frame_of(header, coord, default_coord, source)
         unit, scale = _unit_scale(header, int(field), source)
@@ -444,7 +590,7 @@ def read_fits_sky(
         return _to_galactic(m, frame, lmax, iter, source, label)
     if field != 0:
         raise ValueError(f"{source}: field={field}: with pol=True the fields are 0, 1, 2 (T, Q, U)")
-    tqu, header, units = _read_tqu(path, source, fill)
+    tqu, header, units = _read_tqu(path, source, fill, fields)
     frame = _frame_of(header, coord, default_coord, source)
     conv = _pol_convention_of(header, pol_convention, default_pol_convention, source)
     if conv == "IAU":

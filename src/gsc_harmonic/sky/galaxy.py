@@ -58,6 +58,32 @@ parameters were set by hand.  Seed 1234 lands within 6 % of every target; over
 seeds 1..12 the areas above 2 / 1.5 / 1 mK scatter by about 16 / 16 / 6 % (rms)
 and stay within about +-35 %, min and median within a few %.  Other nside give
 a slightly different map (the model grid and the band limit change).
+
+Low nside
+---------
+The band limit ``3 nside - 1`` cuts the 0.6-degree thin disk and the compact
+regions sharply, and the cut rings: below nside 32 the band-limited map can dip
+below 0 K, which no antenna temperature does.  Minimum of the map (synthesised
+at ``min(16 nside, 256)``) over seeds 0..40 and 1234:
+
+=====  ===================  ======================  ===============
+nside  seeds below 0 K      lowest minimum (K)      seed 1234 (K)
+=====  ===================  ======================  ===============
+1, 2   all                  -2.4e-4, -7.7e-5        same
+4      all                  -1.2e-4                 -7.7e-5
+8      all                  -4.7e-5                 -3.3e-5
+16     16 of 42             -6.4e-6                 +5.8e-6
+32     none                 +2.5e-5                 +3.7e-5
+=====  ===================  ======================  ===============
+
+(at nside 1, 2 the band limit is below ``random_lmin = 8``: the random field is
+empty and set to 0, so the sky does not depend on the seed).  The configuration
+refuses ``sky.nside < 16`` for ``galaxy30`` and ``galaxy30_pol``
+(:data:`gsc_harmonic.config.choices.SKY_MIN_NSIDE`); :func:`galaxy30_parts`,
+at its default band limit, refuses a sky whose map dips below 0 K, naming the
+nside, the seed and the place (nside >= 32 is positive for every seed tested).  Smoothing more at low
+nside would keep the map positive but change the sky the configuration names;
+it is not done.
 """
 from __future__ import annotations
 
@@ -235,7 +261,9 @@ def galaxy_components(
     sel = ell >= p.random_lmin
     cl[sel] = ell[sel] ** p.random_slope
     galm = gaussian_alm(cl, rng)
-    galm /= alm_rms(galm, lmax)
+    rms = alm_rms(galm, lmax)
+    if rms > 0.0:  # else no multipole in [random_lmin, lmax] (lmax < 8): no random structure, g = 0
+        galm /= rms
     g = hp.alm2map(galm, nside_model, lmax=lmax, pixwin=False)
     d_gc = np.degrees(np.arccos(np.clip(vec[0], -1.0, 1.0)))  # distance from (l, b) = (0, 0)
     eps_disk = p.eps_disk * (1.0 - np.exp(-0.5 * (d_gc / p.gc_quiet_deg) ** 2))
@@ -287,7 +315,10 @@ def galaxy30(
     fwhm_deg : float
         FWHM (deg) of the final Gaussian smoothing (default 1.2, the paper's resolution).
     lmax : int, optional
-        Band limit of the returned a_lm; default ``3 nside - 1``.
+        Band limit of the returned a_lm; default ``3 nside - 1``.  At the
+        default, a sky whose map dips below 0 K is refused (ValueError, see
+        "Low nside" in the module docstring); an explicit ``lmax`` is taken as
+        asked, ringing included (benchmarks use ``fwhm_deg=0`` skies).
     params : Galaxy30Params, optional
         Model parameters; default the calibrated :class:`Galaxy30Params`.
     name : str
@@ -297,6 +328,12 @@ def galaxy30(
     -------
     Sky
         a_lm-defined at ``lmax``.
+
+    Raises
+    ------
+    ValueError
+        Invalid arguments, or (default ``lmax``) a band-limited map that dips
+        below 0 K (every seed below nside 16, some at 16; module docstring).
     """
     alm, _, _ = galaxy30_parts(nside, seed, fwhm_deg=fwhm_deg, lmax=lmax, params=params)
     return Sky(alm=alm, name=name)
@@ -330,6 +367,7 @@ def galaxy30_parts(
     if not (np.isfinite(fwhm_deg) and fwhm_deg >= 0.0):
         raise ValueError(f"fwhm_deg must be finite and >= 0, not {fwhm_deg!r}")
     p = Galaxy30Params() if params is None else params
+    default_band = lmax is None  # the configuration's sky: checked to be positive below
     lmax = 3 * nside - 1 if lmax is None else int(lmax)
     if lmax < 0:
         raise ValueError(f"lmax must be >= 0, not {lmax}")
@@ -339,8 +377,28 @@ def galaxy30_parts(
     alm = hp.map2alm(raw, lmax=lmax, iter=3, use_pixel_weights=False)
     if fwhm_deg > 0.0:
         alm = hp.almxfl(alm, hp.gauss_beam(np.radians(fwhm_deg), lmax=lmax))
+    if default_band:
+        _check_positive(alm, lmax, nside, int(seed), fwhm_deg)
     log.debug("galaxy30: nside %d, seed %d, lmax %d, fwhm %.2f deg", nside, seed, lmax, fwhm_deg)
     return alm, comp, p
+
+
+def _check_positive(alm: NDArray[np.complex128], lmax: int, nside: int, seed: int, fwhm_deg: float) -> None:
+    """Refuse a band-limited Galaxy that dips below 0 K (the cut at ``lmax`` rings; see the module docstring).
+
+    The map is synthesised at ``min(16 nside, 256)``: about 5 pixels per wavelength of
+    l = lmax up to nside 16, below which the dips are found.
+    """
+    check_nside = min(16 * nside, 256)
+    m = hp.alm2map(alm, check_nside, lmax=lmax, pixwin=False)
+    i = int(np.argmin(m))
+    if m[i] < 0.0:
+        theta, phi = hp.pix2ang(check_nside, i)
+        raise ValueError(
+            f"galaxy30: nside {nside}, seed {seed}: the band-limited Galaxy (lmax {lmax}, FWHM {fwhm_deg:g} deg) "
+            f"dips to {m[i]:.3g} K at (l, b) = ({np.degrees(phi):.1f}, {90.0 - np.degrees(theta):.1f}) deg: the cut "
+            f"at lmax rings below 0 K; use {'another seed or ' if nside >= 16 else ''}nside >= 32 (positive for "
+            "every seed tested)")
 
 
 def galaxy_statistics(sky_map: NDArray[np.float64] | Sky, nside: int | None = None) -> dict[str, float]:

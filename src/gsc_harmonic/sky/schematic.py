@@ -26,6 +26,11 @@ engines see the same band-limited function.
 Defaults: ``radius_deg = 5``, ``half_width_deg = 5``, ``amplitude_K = 1``: a few
 degrees, resolved by the far-pattern nside (64, pixel ~0.9 deg) of the direct
 engine, and well inside the 90-degree scale of the schematic spillover.
+
+A profile that no pixel centre sees is refused (the sky would be 0 K
+everywhere): the default spot needs nside >= 16 (4 pixels; the first ring of
+pixel centres lies 5.85 deg from the pole at nside 8), the default slabs hold
+pixels at every nside (4 of the 12 at nside 1).
 """
 from __future__ import annotations
 
@@ -78,6 +83,13 @@ def _check(nside: int, width_deg: float, amplitude_K: float, edge_deg: float, wh
         raise ValueError(f"edge_deg must be in [0, 2*{what}], not {edge_deg!r}")
 
 
+def _require_pixels(prof: NDArray[np.float64], nside: int, name: str, what: str, width_deg: float) -> None:
+    """Refuse a profile that no pixel centre sees (the sky would be 0 K everywhere, whatever its amplitude)."""
+    if not np.any(prof > 0.0):
+        raise ValueError(f"{name}: no pixel centre at nside {nside} lies inside {what} = {width_deg:g} deg, so the "
+                         f"sky would be 0 K everywhere; raise nside or {what}")
+
+
 def _finish(m: NDArray[np.float64], nside: int, fwhm_deg: float | None, name: str) -> Sky:
     if fwhm_deg is None:
         return Sky(map=m, name=name)
@@ -128,8 +140,9 @@ def spot_ngp(
     _check(nside, radius_deg, amplitude_K, edge_deg, "radius_deg")
     z = _pixel_vectors(nside)[2]
     dist = np.arccos(np.clip(z, -1.0, 1.0))
-    m = amplitude_K * profile(dist, np.radians(radius_deg), np.radians(edge_deg))
-    return _finish(m, nside, fwhm_deg, name)
+    prof = profile(dist, np.radians(radius_deg), np.radians(edge_deg))
+    _require_pixels(prof, nside, name, "radius_deg", radius_deg)
+    return _finish(amplitude_K * prof, nside, fwhm_deg, name)
 
 
 def slab_galactic(
@@ -166,8 +179,9 @@ def slab_galactic(
     _check(nside, half_width_deg, amplitude_K, edge_deg, "half_width_deg")
     z = _pixel_vectors(nside)[2]
     absb = np.abs(np.arcsin(np.clip(z, -1.0, 1.0)))
-    m = amplitude_K * profile(absb, np.radians(half_width_deg), np.radians(edge_deg))
-    return _finish(m, nside, fwhm_deg, name)
+    prof = profile(absb, np.radians(half_width_deg), np.radians(edge_deg))
+    _require_pixels(prof, nside, name, "half_width_deg", half_width_deg)
+    return _finish(amplitude_K * prof, nside, fwhm_deg, name)
 
 
 def slab_ecliptic(
@@ -208,5 +222,6 @@ def slab_ecliptic(
     vec_g = _pixel_vectors(nside)
     vec_e = np.asarray(hp.Rotator(coord=["G", "E"])(vec_g))
     absbeta = np.abs(np.arcsin(np.clip(vec_e[2], -1.0, 1.0)))
-    m = amplitude_K * profile(absbeta, np.radians(half_width_deg), np.radians(edge_deg))
-    return _finish(m, nside, fwhm_deg, name)
+    prof = profile(absbeta, np.radians(half_width_deg), np.radians(edge_deg))
+    _require_pixels(prof, nside, name, "half_width_deg", half_width_deg)
+    return _finish(amplitude_K * prof, nside, fwhm_deg, name)
