@@ -38,12 +38,16 @@ class Pattern(abc.ABC):
         patterns.
     name : str
         Human-readable description (file name or model), used in error messages.
+    source : str or None
+        Path of the file the pattern was read from (a GRASP file), None for a model;
+        errors about the pattern's data name it.
     """
 
     theta_min: float = 0.0
     theta_max: float = np.pi
     theta_breaks: NDArray[np.float64] = np.zeros(0)
     name: str = "pattern"
+    source: str | None = None
 
     @abc.abstractmethod
     def _power(self, theta: NDArray[np.float64], phi: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -98,6 +98,14 @@ class _PolarTable:
     operations give :attr:`stokes` (3, n_theta, n_az); J itself is computed exactly as
     without them.  At theta = 180 deg only V is averaged: the Ludwig-3 basis is singular
     there (it turns by 2 phi with the azimuth), so Q3, U3 keep their value per azimuth.
+
+    Data on one plane only, i.e. one azimuth, or two azimuths 180 deg apart (a single
+    polar cut, or a theta-phi grid with the columns phi and phi + 180 deg), cannot tell
+    how the pattern varies with azimuth: the table is then taken as azimuthally
+    symmetric, each theta node the mean of the plane's two sides (J, Q3, U3, V alike),
+    constant in azimuth, with a logged warning naming the file.  (Linear interpolation
+    in azimuth between the two sides would give the same integral of J, but a pattern
+    whose azimuthal shape is an artefact of the interpolation.)
     """
 
     def __init__(self, half_planes: Sequence[_HalfPlane], name: str):
@@ -165,6 +173,14 @@ class _PolarTable:
             m_prof[g] = np.mean(sel, axis=0)
             if m_sprof is not None:
                 m_sprof[g] = np.mean(sprof[groups == g], axis=0)
+        plane = ""
+        if n_az == 2 and abs(m_az[1] - m_az[0] - np.pi) <= _ANGLE_TOL:  # one plane: a single polar cut
+            differ = float(np.max(np.abs(m_prof[1] - m_prof[0]))) / max(float(np.max(m_prof)), 1e-300)
+            plane = (f"; its two sides phi = {np.degrees(m_az[0]):.6g} and {np.degrees(m_az[1]):.6g} deg "
+                     f"(differing by up to {differ:.3g} of the peak J) are averaged")
+            m_az, m_prof = m_az[:1], np.mean(m_prof, axis=0, keepdims=True)
+            m_sprof = None if m_sprof is None else np.mean(m_sprof, axis=0, keepdims=True)
+            n_az = 1
         table = m_prof.T.copy()  # (n_theta, n_az)
         stokes = None if m_sprof is None else np.ascontiguousarray(np.transpose(m_sprof, (1, 2, 0)))
         if theta[0] == 0.0:
@@ -179,7 +195,8 @@ class _PolarTable:
                 stokes[2, -1, :] = _stokes_pole_mean(stokes[2:, -1, :], float(table[-1, 0]), name,
                                                      "V at theta = 180 deg")[0]
         if n_az == 1:
-            logger.warning("%s: a single azimuth half-plane; the pattern is taken as axisymmetric", name)
+            logger.warning("%s: data on one plane only (a single polar cut or azimuth): treated as azimuthally "
+                           "symmetric, J(theta) the same at every azimuth%s", name, plane)
         else:
             gaps = np.diff(m_az)
             closing = m_az[0] + _TWO_PI - m_az[-1]

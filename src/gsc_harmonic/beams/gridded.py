@@ -25,6 +25,13 @@ Angles: beam-frame colatitude theta_bf and azimuth phi_bf in radians (see
   Stokes need no sign change there; E_theta and E_phi both change sign, which leaves
   their Stokes unchanged.
 
+A file's pattern records the file (``source``); errors about its data name it.
+A uv grid's nodes beyond the unit circle u^2 + v^2 = 1 are not directions: a node
+there with power above ``UV_OUTSIDE_REL`` of the grid's peak is an error (GRASP writes
+zero fields there, which are accepted).  A polar table with data on one plane only
+(a single polar cut, or one or two opposite azimuth columns) is treated as azimuthally
+symmetric, with a logged warning (:mod:`gsc_harmonic.beams.grid_tables`).
+
 At theta = 0 every azimuth of a polar table is the same direction (the beam
 centre): the table's theta = 0 row is replaced by the mean of its values over
 the azimuth nodes (for cuts: the mean of the cuts' theta' = 0 values), with a
@@ -61,12 +68,16 @@ __all__ = [
     "ThetaPhiGridPattern",
     "CutPattern",
     "pattern_from_grasp",
+    "UV_OUTSIDE_REL",
 ]
 
 logger = logging.getLogger(__name__)
 
 
 _TWO_PI = 2.0 * np.pi
+#: power (relative to the grid's peak) above which a uv node outside u^2 + v^2 <= 1 is an error:
+#: -120 dB, far below any sidelobe and above the round-off of fields written as zero
+UV_OUTSIDE_REL = 1e-12
 
 
 # --------------------------------------------------------------------------- helpers
@@ -75,6 +86,33 @@ _TWO_PI = 2.0 * np.pi
 def _default_name(path: Optional[Path], set_index: int, nsets: int, fallback: str) -> str:
     base = path.name if path is not None else fallback
     return f"{base}[set {set_index}]" if nsets > 1 else base
+
+
+def _label(name: str, source: PathLike | None) -> str:
+    """What error messages call a pattern: its file (and its name, if another) when it has one, else its name."""
+    if source is None:
+        return name
+    return str(source) if name == Path(source).name else f"{source} ({name})"
+
+
+def _check_uv_inside(u: NDArray[np.float64], v: NDArray[np.float64], J: NDArray[np.float64], label: str) -> None:
+    """Refuse uv nodes outside the unit circle whose power is not negligible (see :data:`UV_OUTSIDE_REL`)."""
+    rho2 = u[None, :] ** 2 + v[:, None] ** 2
+    peak = float(np.max(J)) if J.size else 0.0
+    bad = (rho2 > 1.0 + 1e-9) & (J > UV_OUTSIDE_REL * peak)
+    if np.any(bad):
+        jj, ii = np.unravel_index(int(np.argmax(np.where(bad, J, -1.0))), J.shape)
+        raise ValueError(f"{label}: {int(np.count_nonzero(bad))} uv node(s) outside the unit circle "
+                         f"u^2 + v^2 <= 1 carry power (largest at u = {u[ii]:.6g}, v = {v[jj]:.6g}: J = "
+                         f"{J[jj, ii]:.6g}, {J[jj, ii] / peak:.3g} of the peak); such nodes are not directions "
+                         f"(only zero fields are accepted there)")
+
+
+def _check_increasing(x: NDArray[np.float64], what: str, label: str) -> None:
+    step = np.diff(x)
+    if x.size >= 2 and not np.all(step > 0):
+        raise ValueError(f"{label}: the {what} nodes are not strictly increasing (smallest step "
+                         f"{float(np.min(step)):.6g}; a zero grid step?)")
 
 
 def _pick_set(n: int, set_index: int, what: str) -> int:
@@ -122,9 +160,13 @@ class UVGridPattern(Pattern):
     stokes3 : array_like, optional
         Ludwig-3 (x co-polar) Q3, U3, V at the nodes, shape (3, len(v), len(u)), in the
         units of J; given, the pattern is polarized (:meth:`stokes`), else unpolarized.
+    source : path, optional
+        The file the grid was read from (named by errors about its data).
 
     Notes
     -----
+    Nodes outside the unit circle u^2 + v^2 <= 1 must have zero power (below
+    :data:`UV_OUTSIDE_REL` of the peak): they are not directions.
     Coverage: ``theta_min = 0`` and ``theta_max`` the largest theta whose whole
     circle (and every smaller one) lies in cells with all four corners given, and
     at most pi/2 (uv grids describe the forward hemisphere).  ``theta_breaks`` is
@@ -132,7 +174,9 @@ class UVGridPattern(Pattern):
     """
 
     def __init__(self, u: ArrayLike, v: ArrayLike, J: ArrayLike, name: str = "uv grid",
-                 mask: Optional[ArrayLike] = None, stokes3: Optional[ArrayLike] = None):
+                 mask: Optional[ArrayLike] = None, stokes3: Optional[ArrayLike] = None,
+                 source: PathLike | None = None):
+        label = _label(name, source)
         u = np.array(u, dtype=np.float64)
         v = np.array(v, dtype=np.float64)
         J = np.array(J, dtype=np.float64)
@@ -146,12 +190,16 @@ class UVGridPattern(Pattern):
         if not (np.all(np.isfinite(u)) and np.all(np.isfinite(v))):
             raise ValueError(f"{name}: non-finite node coordinates")
         J = np.where(mask, J, 0.0)
-        _check_power(J, name)
+        _check_power(J, label)
+        _check_increasing(u, "u (x)", label)
+        _check_increasing(v, "v (y)", label)
+        _check_uv_inside(u, v, J, label)
         st = _stokes_stack(stokes3, J.shape, name)
         self._stokes3 = None if st is None else np.where(mask[None], st, 0.0)
         self.polarized = st is not None
         self.name = name
-        self._u = _Axis(u)  # raises unless strictly increasing
+        self.source = None if source is None else str(source)
+        self._u = _Axis(u)
         self._v = _Axis(v)
         self.u, self.v, self.J, self.mask = u, v, J, mask
         # Coverage radius in the uv plane: distance from the origin to the nearest
@@ -164,7 +212,7 @@ class UVGridPattern(Pattern):
             dv = np.maximum.reduce([v[jj], np.zeros(jj.size), -v[jj + 1]])
             r = min(r, float(np.min(np.hypot(du, dv))))
         if r <= 0:
-            raise ValueError(f"{name}: the grid (with its mask) does not contain the beam centre u = v = 0 "
+            raise ValueError(f"{label}: the grid (with its mask) does not contain the beam centre u = v = 0 "
                              f"inside a usable cell")
         self.theta_min = 0.0
         self.theta_max = float(np.arcsin(min(r, 1.0)))
@@ -201,7 +249,7 @@ class UVGridPattern(Pattern):
             u, J, mask, st = u[::-1], J[:, ::-1], mask[:, ::-1], st[:, :, ::-1]
         if s.ny > 1 and v[-1] < v[0]:
             v, J, mask, st = v[::-1], J[::-1, :], mask[::-1, :], st[:, ::-1, :]
-        return cls(u, v, J, name=nm, mask=mask, stokes3=st)
+        return cls(u, v, J, name=nm, mask=mask, stokes3=st, source=g.path)
 
     def _power(self, theta: NDArray[np.float64], phi: NDArray[np.float64]) -> NDArray[np.float64]:
         st = np.sin(np.clip(theta, 0.0, self.theta_max))
@@ -229,10 +277,11 @@ class _PolarGridPattern(Pattern):
 
     _table: _PolarTable
 
-    def _set_table(self, table: _PolarTable, name: str) -> None:
+    def _set_table(self, table: _PolarTable, name: str, source: PathLike | None = None) -> None:
         self._table = table
         self.polarized = table.stokes is not None
         self.name = name
+        self.source = None if source is None else str(source)
         self.theta_min = float(table.theta[0])
         self.theta_max = float(table.theta[-1])
         self.theta_breaks = table.theta.copy()
@@ -285,6 +334,8 @@ class ThetaPhiGridPattern(_PolarGridPattern):
     stokes3 : array_like, optional
         Ludwig-3 (x co-polar) Q3, U3, V at the nodes, shape (3, len(theta), len(phi)),
         units of J; given, the pattern is polarized, else unpolarized.
+    source : path, optional
+        The file the grid was read from (named by errors about its data).
 
     Notes
     -----
@@ -293,25 +344,26 @@ class ThetaPhiGridPattern(_PolarGridPattern):
     """
 
     def __init__(self, theta: ArrayLike, phi: ArrayLike, J: ArrayLike, name: str = "theta-phi grid",
-                 stokes3: Optional[ArrayLike] = None):
+                 stokes3: Optional[ArrayLike] = None, source: PathLike | None = None):
+        label = _label(name, source)
         theta = np.array(theta, dtype=np.float64)
         phi = np.array(phi, dtype=np.float64)
         J = np.array(J, dtype=np.float64)
         if theta.ndim != 1 or phi.ndim != 1 or J.shape != (theta.size, phi.size):
-            raise ValueError(f"{name}: J shape {J.shape} is not (len(theta)={theta.size}, len(phi)={phi.size})")
+            raise ValueError(f"{label}: J shape {J.shape} is not (len(theta)={theta.size}, len(phi)={phi.size})")
         if theta.size < 2 or not np.all(np.diff(theta) > 0):
-            raise ValueError(f"{name}: theta nodes must be at least 2 and strictly increasing")
+            raise ValueError(f"{label}: theta nodes must be at least 2 and strictly increasing")
         if theta[0] < -_ANGLE_TOL or theta[-1] > np.pi + _ANGLE_TOL:
-            raise ValueError(f"{name}: theta nodes [{np.degrees(theta[0]):.6g}, {np.degrees(theta[-1]):.6g}] deg "
+            raise ValueError(f"{label}: theta nodes [{np.degrees(theta[0]):.6g}, {np.degrees(theta[-1]):.6g}] deg "
                              f"outside [0, 180] deg")
         if phi.size > 1 and not np.all(np.diff(phi) > 0):
-            raise ValueError(f"{name}: phi nodes must be strictly increasing")
+            raise ValueError(f"{label}: phi nodes must be strictly increasing")
         if phi.size > 1 and phi[-1] - phi[0] > _TWO_PI + _ANGLE_TOL:
-            raise ValueError(f"{name}: phi nodes span more than 360 deg")
-        st = _stokes_stack(stokes3, J.shape, name)
+            raise ValueError(f"{label}: phi nodes span more than 360 deg")
+        st = _stokes_stack(stokes3, J.shape, label)
         half_planes = [(float(phi[m]), theta, J[:, m], None if st is None else st[:, :, m])
                        for m in range(phi.size)]
-        self._set_table(_PolarTable(half_planes, name), name)
+        self._set_table(_PolarTable(half_planes, label), name, source)
 
     @classmethod
     def from_grd(cls, grd: Union[GrdFile, PathLike], *, set_index: int = 0,
@@ -346,7 +398,7 @@ class ThetaPhiGridPattern(_PolarGridPattern):
         st = field_stokes(s.field, g.icomp, np.radians(phi_deg)[None, :], copol, what=str(g.path))[1:]
         full = s.mask.all(axis=1)
         if not full.any():
-            raise ValueError(f"{nm}: no theta row of the grid is given completely")
+            raise ValueError(f"{_label(nm, g.path)}: no theta row of the grid is given completely")
         first = int(np.argmax(full))
         last = first
         while last + 1 < s.ny and full[last + 1]:
@@ -364,9 +416,9 @@ class ThetaPhiGridPattern(_PolarGridPattern):
             for m in range(phi_deg.size):
                 half_planes += _two_sided_half_planes(theta_deg, float(phi_deg[m]), J[:, m], st[:, :, m])
             obj = cls.__new__(cls)
-            obj._set_table(_PolarTable(half_planes, nm), nm)
+            obj._set_table(_PolarTable(half_planes, _label(nm, g.path)), nm, g.path)
             return obj
-        return cls(np.radians(theta_deg), np.radians(phi_deg), J, name=nm, stokes3=st)
+        return cls(np.radians(theta_deg), np.radians(phi_deg), J, name=nm, stokes3=st, source=g.path)
 
 
 class CutPattern(_PolarGridPattern):
@@ -384,6 +436,8 @@ class CutPattern(_PolarGridPattern):
     copol : {"x", "y"}
         Co-polar axis of Ludwig-3 fields (ICOMP = 2, 3); E_theta, E_phi (ICOMP = 1) are
         referred to the cut's own (theta', phi') coordinates.
+    source : path, optional
+        The file the cuts were read from (named by errors and warnings about its data).
 
     Notes
     -----
@@ -391,29 +445,33 @@ class CutPattern(_PolarGridPattern):
     theta nodes beyond it are dropped); ``theta_breaks`` are the theta nodes.  At
     theta = 0 every cut describes the beam centre: the node value there is the mean
     of the cuts' theta' = 0 values.  Two cuts with the same phi' are an error (a
-    multi-frequency file: select a set with :meth:`from_cut`).
+    multi-frequency file: select a set with :meth:`from_cut`).  A single cut (one phi')
+    is taken as an azimuthally symmetric beam: J(theta) is the mean of its two sides at
+    every azimuth, with a logged warning naming the file.
     """
 
-    def __init__(self, cuts: Sequence[Cut], name: str = "cuts", copol: str = "x"):
+    def __init__(self, cuts: Sequence[Cut], name: str = "cuts", copol: str = "x",
+                 source: PathLike | None = None):
         check_copol(copol)
+        label = _label(name, source)
         cuts = list(cuts)
         if not cuts:
-            raise ValueError(f"{name}: no cuts")
+            raise ValueError(f"{label}: no cuts")
         seen: dict[float, int] = {}
         half_planes = []
         for n, cut in enumerate(cuts):
             if cut.icut != 1:
-                raise ValueError(f"{name}: cut {n} has ICUT = {cut.icut}; only polar cuts (ICUT = 1) are supported")
+                raise ValueError(f"{label}: cut {n} has ICUT = {cut.icut}; only polar cuts (ICUT = 1) are supported")
             key = round(float(np.mod(cut.c, 360.0)), 9) % 360.0
             if key in seen:
-                raise ValueError(f"{name}: cuts {seen[key]} and {n} have the same phi' = {cut.c:g} deg "
+                raise ValueError(f"{label}: cuts {seen[key]} and {n} have the same phi' = {cut.c:g} deg "
                                  f"(several sets in one file? use CutPattern.from_cut(..., set_index=...))")
             seen[key] = n
             if cut.v_num < 2:
-                raise ValueError(f"{name}: cut {n} has V_NUM = {cut.v_num} < 2 points")
-            st = field_stokes(cut.field, cut.icomp, np.radians(cut.c), copol, what=f"{name}: cut {n}")[1:]
+                raise ValueError(f"{label}: cut {n} has V_NUM = {cut.v_num} < 2 points")
+            st = field_stokes(cut.field, cut.icomp, np.radians(cut.c), copol, what=f"{label}: cut {n}")[1:]
             half_planes += _two_sided_half_planes(cut.v, cut.c, cut.power(), st)
-        self._set_table(_PolarTable(half_planes, name), name)
+        self._set_table(_PolarTable(half_planes, label), name, source)
 
     @classmethod
     def from_cut(cls, cuts: Union[CutFile, PathLike], *, set_index: int = 0,
@@ -435,7 +493,7 @@ class CutPattern(_PolarGridPattern):
         cf = cuts if isinstance(cuts, CutFile) else read_cut(cuts)
         sets = cf.cut_sets()
         k = _pick_set(len(sets), set_index, str(cf.path))
-        return cls(sets[k], name=name or _default_name(cf.path, k, len(sets), "cuts"), copol=copol)
+        return cls(sets[k], name=name or _default_name(cf.path, k, len(sets), "cuts"), copol=copol, source=cf.path)
 
 
 # --------------------------------------------------------------------------- dispatch

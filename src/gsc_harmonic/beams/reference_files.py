@@ -16,7 +16,10 @@ depend on the cross-polar field.
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
 
 from .base import Pattern
 from .grasp_sampling import sample_cut, sample_uv_grd
@@ -25,7 +28,8 @@ from .reference import ReferencePattern
 
 log = logging.getLogger(__name__)
 
-__all__ = ["REFERENCE_FILES", "write_reference_grasp", "read_reference_patterns"]
+__all__ = ["REFERENCE_FILES", "REFERENCE_COVERAGE_DEG", "write_reference_grasp", "read_reference_patterns",
+           "check_reference_edges"]
 
 #: file name per region, and its grid (paper Sect. 3.1)
 REFERENCE_FILES = {
@@ -39,6 +43,47 @@ INTERMEDIATE_DTHETA_DEG = 0.1
 INTERMEDIATE_THETA_MAX_DEG = 10.0
 FAR_DTHETA_DEG = 0.5
 CUT_DPHI_DEG = 10.0
+#: largest beam-frame colatitude (deg) each file covers at every azimuth (main: the circle |u| <= MAIN_UMAX)
+REFERENCE_COVERAGE_DEG = {
+    "main": float(np.degrees(np.arcsin(MAIN_UMAX))),
+    "intermediate": INTERMEDIATE_THETA_MAX_DEG,
+    "far": 180.0,
+}
+
+
+def check_reference_edges(edges_deg: Sequence[float], what: str = "edges_deg") -> tuple[float, float]:
+    """Check region edges for the three reference files, before anything is written.
+
+    Parameters
+    ----------
+    edges_deg : sequence of float
+        Edges main|intermediate and intermediate|far, degrees of beam-frame colatitude.
+    what : str
+        Name of the option in the error message (e.g. ``"--edges-deg"``).
+
+    Returns
+    -------
+    tuple of float
+        The two edges (degrees).
+
+    Raises
+    ------
+    ValueError
+        Unless there are exactly two edges (one file per region: main, intermediate, far),
+        strictly increasing in (0, 180) deg, each region inside its file's coverage
+        (:data:`REFERENCE_COVERAGE_DEG`).
+    """
+    e = [float(x) for x in edges_deg]
+    if len(e) != 2:
+        raise ValueError(f"{what}: the reference pattern's files {', '.join(REFERENCE_FILES.values())} need exactly "
+                         f"two region edges (main|intermediate, intermediate|far), got {len(e)}: {e}")
+    if not (np.all(np.isfinite(e)) and 0.0 < e[0] < e[1] < 180.0):
+        raise ValueError(f"{what}: region edges must be strictly increasing in (0, 180) deg, got {e}")
+    for edge, name in zip(e, ("main", "intermediate")):
+        if edge > REFERENCE_COVERAGE_DEG[name]:
+            raise ValueError(f"{what}: edge {edge:g} deg is beyond {REFERENCE_FILES[name]}, which covers "
+                             f"theta <= {REFERENCE_COVERAGE_DEG[name]:.6g} deg")
+    return e[0], e[1]
 
 
 def write_reference_grasp(directory: str | Path, pattern: Pattern | None = None) -> dict[str, Path]:

@@ -9,6 +9,11 @@ Sharp split: region r is J on [theta_{r-1}, theta_r].  Apodised split
 width ``apodise`` centred on each edge; w_r sums to exactly 1 at every theta,
 so the regions still add up to the whole pattern (in the ramp the two
 neighbouring regions' patterns are each weighted by their own w_r).
+
+Degenerate patterns are refused by :func:`region_integrals` (docs/file_formats.md,
+"Degenerate patterns"): a whole pattern whose integral of J is zero, and a region
+whose pattern was read from a file (``Pattern.source``) and holds less than
+:data:`NEGLIGIBLE_FRACTION` of the whole pattern's integral.
 """
 from __future__ import annotations
 
@@ -22,11 +27,14 @@ from .base import Pattern
 from .quadrature import ring_quadrature
 from .stokes import local_to_ludwig3
 
-__all__ = ["Region", "split_regions", "region_integral", "pattern_norm", "integrated_fractions",
-           "integrated_stokes_fractions", "DEFAULT_EDGES", "DEFAULT_NAMES"]
+__all__ = ["Region", "split_regions", "region_integral", "region_integrals", "pattern_norm", "integrated_fractions",
+           "integrated_stokes_fractions", "DEFAULT_EDGES", "DEFAULT_NAMES", "NEGLIGIBLE_FRACTION"]
 
 DEFAULT_EDGES = (np.radians(1.2), np.radians(5.0))
 DEFAULT_NAMES = ("main", "intermediate", "far")
+#: A region whose pattern comes from a file and whose integral of J is below this fraction of the whole
+#: pattern's integral is refused (see :func:`region_integrals` for why this number).
+NEGLIGIBLE_FRACTION = 1e-6
 
 
 @dataclass(frozen=True)
@@ -51,6 +59,11 @@ class Region:
     theta_breaks : tuple of float
         Extra colatitudes (radians) where the taper has a kink (ramp ends), for
         quadratures.
+
+    Notes
+    -----
+    :func:`region_integral` keeps each computed integral in the region (per quadrature
+    setting), so checking the integrals when the regions are built costs nothing later.
     """
 
     name: str
@@ -59,15 +72,17 @@ class Region:
     theta_hi: float
     taper: Optional[Callable[[NDArray[np.float64]], NDArray[np.float64]]] = None
     theta_breaks: tuple = field(default=())
+    _integrals: dict = field(default_factory=dict, init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.theta_lo < self.theta_hi <= np.pi + 1e-12):
             raise ValueError(f"Region {self.name!r}: need 0 <= theta_lo < theta_hi <= 180 deg, got "
                              f"[{np.degrees(self.theta_lo)!r}, {np.degrees(self.theta_hi)!r}] deg")
         if self.theta_lo < self.pattern.theta_min - 1e-12 or self.theta_hi > self.pattern.theta_max + 1e-12:
+            src = self.pattern.source
             raise ValueError(
-                f"Region {self.name!r} [{np.degrees(self.theta_lo):.6g}, {np.degrees(self.theta_hi):.6g}] deg "
-                f"is not covered by pattern {self.pattern.name!r}, which covers "
+                f"{src + ': ' if src else ''}Region {self.name!r} [{np.degrees(self.theta_lo):.6g}, "
+                f"{np.degrees(self.theta_hi):.6g}] deg is not covered by pattern {self.pattern.name!r}, which covers "
                 f"[{np.degrees(self.pattern.theta_min):.6g}, {np.degrees(self.pattern.theta_max):.6g}] deg")
 
     @property
@@ -190,22 +205,81 @@ def region_integral(region: Region, *, max_step: float = np.radians(0.25), order
     """Integral of the region's J over its support, steradians x (units of J).
 
     Exact-edge ring quadrature (:mod:`gsc_harmonic.beams.quadrature`) split at
-    the pattern's grid nodes and the taper's kinks.
+    the pattern's grid nodes and the taper's kinks.  Computed once per region and
+    quadrature setting (kept in the region).
     """
-    q = ring_quadrature(region.theta_lo, region.theta_hi, breaks=region.breaks,
-                        max_step=max_step, order=order, nphi=nphi)
-    th, ph = np.meshgrid(q.theta, q.phi, indexing="ij")
-    return q.integrate(region.power(th, ph))
+    key = (float(max_step), int(order), int(nphi))
+    if key not in region._integrals:
+        q = ring_quadrature(region.theta_lo, region.theta_hi, breaks=region.breaks,
+                            max_step=max_step, order=order, nphi=nphi)
+        th, ph = np.meshgrid(q.theta, q.phi, indexing="ij")
+        region._integrals[key] = q.integrate(region.power(th, ph))
+    return region._integrals[key]
+
+
+def _what(region: Region) -> str:
+    src = region.pattern.source
+    return f"region {region.name!r}" + (f" (file {src})" if src else f" (pattern {region.pattern.name!r})")
+
+
+def region_integrals(regions: Sequence[Region], **kw) -> dict[str, float]:
+    """Each region's integral of J (units of J x sr), refusing degenerate patterns.
+
+    Refused (``ValueError`` naming the region and its file):
+
+    * a whole pattern whose integral is zero (or not finite): there is no response to
+      normalise the straylight by;
+    * a region whose pattern was read from a file (``pattern.source``) and whose integral
+      is below :data:`NEGLIGIBLE_FRACTION` = 1e-6 of the whole pattern's.  A file given
+      for a region is meant to hold that region's response, and a real region holds far
+      more (the reference pattern: 0.62 % in 1.2-5 deg, 1.0 % beyond 5 deg; a main beam
+      ~98 %): a region below 1e-6 sees a G_r below 1e-6 of the sky temperature (sub-nK
+      at the paper's levels, where 1 % gives 3.7 uK), so it is a wrong input (all-zero
+      fields, the wrong file or units) far more likely than a result.  Below it, the other
+      regions' fractions and G_r would silently change (an all-zero main-beam file makes
+      the far G_r ~60 times larger).
+
+    Regions of an analytic model (``source`` None) are not checked individually: a
+    Gaussian has no far sidelobes, and a zero G_r there is the right answer.
+
+    Parameters
+    ----------
+    regions : sequence of Region
+    **kw
+        Quadrature settings of :func:`region_integral`.
+
+    Returns
+    -------
+    dict
+        Region name -> integral of J over the region.
+    """
+    ints = {r.name: region_integral(r, **kw) for r in regions}
+    total = float(sum(ints.values()))
+    if not (np.isfinite(total) and total > 0.0):
+        raise ValueError(f"the whole pattern's integral of J is {total:.6g} (zero response): "
+                         + ", ".join(_what(r) for r in regions) + " hold no power")
+    for r in regions:
+        if r.pattern.source is not None and ints[r.name] < NEGLIGIBLE_FRACTION * total:
+            raise ValueError(f"{r.pattern.source}: region {r.name!r} [{np.degrees(r.theta_lo):.6g}, "
+                             f"{np.degrees(r.theta_hi):.6g}] deg: its integral of J is {ints[r.name]:.3g}, "
+                             f"{ints[r.name] / total:.3g} of the whole pattern's (below {NEGLIGIBLE_FRACTION:g}): "
+                             f"the file holds (almost) no power in its region (all-zero fields? the wrong file "
+                             f"or units?)")
+    return ints
 
 
 def pattern_norm(regions: Sequence[Region], **kw) -> float:
-    """Integral of the whole pattern, sum of the regions' integrals (the denominator of every G_r)."""
-    return float(sum(region_integral(r, **kw) for r in regions))
+    """Integral of the whole pattern, sum of the regions' integrals (the denominator of every G_r).
+
+    Degenerate patterns are refused (:func:`region_integrals`).
+    """
+    return float(sum(region_integrals(regions, **kw).values()))
 
 
 def integrated_fractions(regions: Sequence[Region], **kw) -> dict[str, float]:
-    """Fraction of the whole pattern's integral in each region (they sum to 1)."""
-    ints = {r.name: region_integral(r, **kw) for r in regions}
+    """Fraction of the whole pattern's integral in each region (they sum to 1); degenerate patterns refused
+    (:func:`region_integrals`)."""
+    ints = region_integrals(regions, **kw)
     tot = sum(ints.values())
     return {k: v / tot for k, v in ints.items()}
 

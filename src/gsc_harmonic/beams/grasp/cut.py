@@ -212,6 +212,9 @@ def read_cut(path: PathLike) -> CutFile:
                 raise src.error(lineno, f"control line of {what}: {name} = {tok!r} is not an integer") from None
         if ints["V_NUM"] < 1:
             raise src.error(lineno, f"{what}: V_NUM = {ints['V_NUM']}; must be >= 1")
+        if ints["V_NUM"] > 1 and reals["V_INC"] == 0.0:
+            raise src.error(lineno, f"{what}: V_INC = 0 with V_NUM = {ints['V_NUM']} > 1: every point of the cut "
+                                    f"would be at the same V = {reals['V_INI']:g} deg")
         if ints["ICOMP"] not in ICOMP_NAMES:
             raise src.error(lineno, f"{what}: unsupported ICOMP = {ints['ICOMP']} (supported: "
                                     + ", ".join(f"{a} = {b}" for a, b in ICOMP_NAMES.items()) + ")")

@@ -235,12 +235,17 @@ def read_grd(path: PathLike) -> GrdFile:
     sets = []
     for k in range(nset):
         what = f"set {k + 1}"
-        _, (xs, ys, xe, ye) = src.reals(["XS", "YS", "XE", "YE"], f"{what} limits line")
+        lim_lineno, (xs, ys, xe, ye) = src.reals(["XS", "YS", "XE", "YE"], f"{what} limits line")
         lineno, (nx, ny, klimit) = src.ints(["NX", "NY", "KLIMIT"], f"{what} size line")
         if nx < 1 or ny < 1:
             raise src.error(lineno, f"{what}: NX = {nx}, NY = {ny}; both must be >= 1")
         if klimit not in (0, 1):
             raise src.error(lineno, f"{what}: KLIMIT = {klimit}; must be 0 or 1")
+        for name, n, lo, hi in (("X", nx, xs, xe), ("Y", ny, ys, ye)):
+            if n > 1 and lo == hi:
+                raise src.error(lim_lineno, f"{what}: {name}S = {name}E = {lo:g} with N{name} = {n} > 1 (line "
+                                            f"{lineno}): zero grid step D{name} = 0 (every node on the same "
+                                            f"{name.lower()})")
         fld = np.zeros((ncomp, ny, nx), dtype=np.complex128)
         mask = np.zeros((ny, nx), dtype=bool)
         for j in range(ny):
