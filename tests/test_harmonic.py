@@ -5,9 +5,18 @@ import pytest
 
 from gsc_harmonic.beams.base import Pattern
 from gsc_harmonic.beams.expand import region_beam_alm
-from gsc_harmonic.beams.regions import Region, pattern_norm, region_integral, split_regions
+from gsc_harmonic.beams.regions import (
+    Region,
+    pattern_norm,
+    region_integral,
+    split_regions,
+)
 from gsc_harmonic.conventions import euler_to_frames, pattern_coords
-from gsc_harmonic.convolve.harmonic import HarmonicEngine, HarmonicSettings, interpolator_memory_bytes
+from gsc_harmonic.convolve.harmonic import (
+    HarmonicEngine,
+    HarmonicSettings,
+    interpolator_memory_bytes,
+)
 from gsc_harmonic.sky.base import Sky
 
 
@@ -159,6 +168,25 @@ def test_float32_path_close_to_float64(rng):
     # float32 bottoms out near 1e-5..1e-4 of the signal scale (the engine's module docstring)
     assert np.max(np.abs(g32 - g64)) < 1e-4 * np.max(np.abs(g64))
     assert np.max(np.abs(g32 - g64)) > 0  # really a different path
+
+
+def test_chunked_interpolation_equals_one_call(rng):
+    # 103 samples in calls of at most 10: 11 calls of 9 or 10 samples (bounds n i // calls), the
+    # last one ending the array; every sample is interpolated independently by ducc0, so the
+    # chunked result is the single call's bit for bit (nthreads = 1: one summation order)
+    lmax = 32
+    sky = _random_sky(rng, lmax)
+    regions = split_regions(FlatGaussian(np.radians(5.0), a=0.3, phi0=0.5), edges=np.radians([3.0]))
+    eng = HarmonicEngine(sky, regions, HarmonicSettings(lmax, 4, 1e-8, nthreads=1))
+    n = 103
+    ptg = np.stack([rng.uniform(0, np.pi, n), rng.uniform(0, 2 * np.pi, n), rng.uniform(-np.pi, np.pi, n)], -1)
+    one = eng.convolve_pointing(ptg.reshape(n, 1, 3))
+    eng.chunk = 10
+    several = eng.convolve_pointing(ptg.reshape(n, 1, 3))
+    for r in regions:
+        assert several[r.name].shape == (n, 1)
+        assert np.all(np.abs(one[r.name]) > 0)  # a skipped call would leave np.empty's garbage or zeros
+        np.testing.assert_array_equal(several[r.name], one[r.name], err_msg=r.name)
 
 
 def test_settings_validation():

@@ -1,8 +1,13 @@
 """MPI scale-out: ``mpirun -n 2 gsc-harmonic run`` writes the same products as a serial run.
 
 Needs mpi4py and an MPI launcher (CI installs ``mpi4py`` and ``mpich`` from PyPI);
-skipped, with the reason shown, otherwise.
+skipped, with the reason shown, otherwise, unless the environment variable
+``GSC_REQUIRE_MPI`` is set (CI sets it): then a missing one fails the test.  The
+launcher is the first ``mpiexec``/``mpirun`` on PATH, else the one beside the
+interpreter.  Each test also checks the run recorded two ranks: a launcher that
+starts two serial copies writes the serial products too, and must not pass.
 """
+import importlib.util
 import json
 import os
 import shutil
@@ -19,17 +24,32 @@ ARGS = ["--set", "scan.n_spin=12", "--set", "scan.n_samples=24", "--set", "engin
         "--set", "engine.kmax=[4,8,8]", "--set", "sky.nside=32", "--set", "output.nside=8", "--no-figures"]
 
 
+def _missing(reason):
+    """Skip the test, or fail it where ``GSC_REQUIRE_MPI`` is set (CI: MPI is installed there)."""
+    if os.environ.get("GSC_REQUIRE_MPI"):
+        pytest.fail(f"{reason}, and GSC_REQUIRE_MPI is set")
+    pytest.skip(reason)
+
+
 def _launcher():
-    pytest.importorskip("mpi4py", reason="mpi4py not installed (pip install '.[mpi]' mpich)")
-    here = Path(sys.executable).parent
+    if importlib.util.find_spec("mpi4py") is None:
+        _missing("mpi4py not installed (pip install '.[mpi]' mpich)")
+    path = os.pathsep.join([os.environ.get("PATH", ""), str(Path(sys.executable).parent)])
     for name in ("mpiexec", "mpirun"):
-        cand = here / name
-        if cand.exists():
-            return str(cand)
-        found = shutil.which(name)
+        found = shutil.which(name, path=path)
         if found:
             return found
-    pytest.skip("no mpiexec/mpirun found")
+    _missing("no mpiexec/mpirun found")
+
+
+def _ranks(run_dir):
+    """The number of MPI ranks a run's summary.json records.
+
+    A mission records ``mpi_ranks`` (1 when serial); a paper run records
+    ``timings_s.mpi_ranks`` only when it ran on several ranks (absent: one).
+    """
+    s = json.loads((run_dir / "summary.json").read_text())
+    return int(s["mpi_ranks"] if "mpi_ranks" in s else s["timings_s"].get("mpi_ranks", 1))
 
 
 def _cli():
@@ -43,8 +63,10 @@ def _run_parallel_and_serial(tmp_path, args):
     par, ser = tmp_path / "mpi", tmp_path / "serial"
     for cmd, out in (([mpiexec, "-n", "2", *_cli()], par), (_cli(), ser)):
         r = subprocess.run([*cmd, "-q", "run", "--out", str(out), *args], env=env, capture_output=True, text=True,
-                           timeout=300)
+                           timeout=300, check=False)
         assert r.returncode == 0, r.stderr
+    # the parallel run really ran on two ranks (not two serial copies writing the same products)
+    assert (_ranks(par), _ranks(ser)) == (2, 1)
     return par, ser
 
 
@@ -94,8 +116,7 @@ def test_mpirun_two_ranks_mission_matches_serial(tmp_path, reuse):
     args = [*MISSION, "--set", f"mission.ring_set_reuse={reuse}", "--set", "mission.write_pointing=true"]
     par, ser = _run_parallel_and_serial(tmp_path, args)
     assert not (par / "mission.partial.h5").exists()
-    assert json.loads((par / "summary.json").read_text())["mpi_ranks"] == 2
-    assert json.loads((ser / "summary.json").read_text())["mpi_ranks"] == 1
+    assert json.loads((par / "summary.json").read_text())["mpi_ranks"] == 2  # the mission's own record
     names = []
     with h5py.File(par / "mission.h5") as a, h5py.File(ser / "mission.h5") as b:
         assert a.attrs["complete"] and a.attrs["chunks_done"] == a.attrs["n_chunks"] == 4

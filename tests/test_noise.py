@@ -2,7 +2,10 @@
 
 Statistical tolerances: a periodogram bin of Gaussian noise is chi^2_2 / 2
 distributed (relative std 1), so the mean of N independent bins has relative
-std 1 / sqrt(N); checks are at 5 such sigmas (seeded, so deterministic).
+std 1 / sqrt(N); checks are at 5 such sigmas (seeded, so deterministic).  With
+a periodic Hann taper neighbouring bins are correlated (|rho|^2 = 4/9 at one
+bin, 1/36 at two), so the mean of w adjacent bins has relative variance
+(1 + 2 (4/9 + 1/36)) / w = 1.944 / w.
 """
 from __future__ import annotations
 
@@ -10,8 +13,15 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from gsc_harmonic.systematics.noise import (PAPER_ERA, PLANCK_2015_30GHZ, OneOverFStream, RadiometerNoise,
-                                            circle_noise, one_over_f_noise, white_noise)
+from gsc_harmonic.systematics.noise import (
+    PAPER_ERA,
+    PLANCK_2015_30GHZ,
+    OneOverFStream,
+    RadiometerNoise,
+    circle_noise,
+    one_over_f_noise,
+    white_noise,
+)
 from gsc_harmonic.units import rj_over_cmb
 
 N_SIGMA = 5.0
@@ -41,8 +51,8 @@ def test_presets_and_units():
     assert nz.sigma(32.5) == pytest.approx(3e-3)
     assert nz.psd(1e6) == pytest.approx(2 * nz.net ** 2, rel=1e-6)   # white level 2 NET^2
     assert nz.psd(0.1) == pytest.approx(4 * nz.net ** 2)              # P(f_knee) = 2 x white
-    for bad in (dict(net=0.0, f_knee=0.1), dict(net=1e-4, f_knee=-1.0),
-                dict(net=1e-4, f_knee=0.1, slope=0.5)):
+    for bad in ({"net": 0.0, "f_knee": 0.1}, {"net": 1e-4, "f_knee": -1.0},
+                {"net": 1e-4, "f_knee": 0.1, "slope": 0.5}):
         with pytest.raises(ValueError):
             RadiometerNoise(**bad)
 
@@ -156,8 +166,93 @@ def _block_mean_var(c: np.ndarray, length: int) -> float:
     return float(w @ c[:length]) / length ** 2
 
 
-@pytest.mark.parametrize("method", ["fft", "stream"])
-def test_circle_noise_ring_offsets_match_theory(method):
+def test_circle_noise_fft_and_stream_both_have_the_model_psd():
+    """With one spin per ring and no gaps a scan's circles are one continuous stream:
+    both methods' periodograms match the analytic P(f) = 2 NET^2 [1 + f_knee / max(f, f_min)],
+    and each other, in octave bands from 10 f_min (where the AR(1) bank is fitted) to Nyquist.
+    """
+    n_spin, n_samp, spin = 16, 256, 60.0
+    fs, n = n_samp / spin, n_spin * n_samp
+    nz = RadiometerNoise(2e-4, 0.5, -1.0)           # knee at DFT bin 480 of 2048: 1/f dominates 5 octaves
+    f_min = fs / n                                  # circle_noise's default: 1 / duration
+    reps = 120
+    window = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(n) / n)       # periodic Hann
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    model = nz.psd(f, f_min=f_min)
+    bands = [(10 * 2 ** i, min(20 * 2 ** i, n // 2)) for i in range(8)]
+    mean_ratio = {}
+    for method in ("fft", "stream"):
+        rng = np.random.default_rng(5)
+        x = np.stack([circle_noise(n_spin, n_samp, spin, spin, nz, rng, method=method).ravel()
+                      for _ in range(reps)])
+        pgram = 2.0 * np.abs(np.fft.rfft(x * window, axis=-1)) ** 2 / (fs * np.sum(window ** 2))
+        ratio = pgram.mean(axis=0) / model
+        mean_ratio[method] = np.array([ratio[lo:hi].mean() for lo, hi in bands])
+    width = np.array([hi - lo for lo, hi in bands])
+    stat = np.sqrt(1.944 / (reps * width))
+    # model error: the Hann main lobe averages P over +-1 bin, a bias 1/(3 k^2) <= 0.4 % for 1/f at k >= 10;
+    # the stream's AR(1) bank states its own worst error against the model above 10 f_min
+    bank_err = OneOverFStream(nz, fs, f_min, np.random.default_rng(0)).max_rel_error
+    assert bank_err < 0.05
+    np.testing.assert_array_less(np.abs(mean_ratio["fft"] - 1), N_SIGMA * stat + 0.004)
+    np.testing.assert_array_less(np.abs(mean_ratio["stream"] - 1), N_SIGMA * stat + 0.004 + bank_err)
+    np.testing.assert_array_less(np.abs(mean_ratio["fft"] / mean_ratio["stream"] - 1),
+                                 N_SIGMA * np.sqrt(2) * stat + bank_err)
+
+
+def _ar1_replay(n_spin, n_samp, n_spins, chunk_spins, noise, fs, f_min, rng):
+    """circle_noise(method="stream") rebuilt from its documented draws with a plain AR(1) recursion.
+
+    Draw order: the white part (n_spin, n_samp); the bank's initial state (one normal per pole);
+    then per ring and per chunk of ``chunk_spins`` spins, for each pole of non-zero weight, the
+    chunk's normals; y_t = phi y_(t-1) + sqrt(v (1 - phi^2)) xi_t, the state carried on.
+    """
+    white = noise.sigma(fs) / np.sqrt(n_spins) * rng.standard_normal((n_spin, n_samp))
+    bank = OneOverFStream(noise, fs, f_min, np.random.default_rng(0))   # its poles and weights only
+    phi, var = bank.phi, bank.var
+    state = np.sqrt(var) * rng.standard_normal(var.size)
+    out = white.copy()
+    for i in range(n_spin):
+        acc, done = np.zeros(n_samp), 0
+        while done < n_spins:
+            m = min(chunk_spins, n_spins - done)
+            for k in np.flatnonzero(var):
+                xi = rng.standard_normal(m * n_samp)
+                y = np.empty(m * n_samp)
+                prev = state[k]
+                for t in range(y.size):
+                    prev = y[t] = phi[k] * prev + np.sqrt(var[k] * (1 - phi[k] ** 2)) * xi[t]
+                state[k] = prev
+                acc += y.reshape(m, n_samp).sum(axis=0)
+            done += m
+        out[i] += acc / n_spins
+    return out
+
+
+def test_circle_noise_stream_chunks_continue_exactly():
+    """Chunking (whole spins) changes which normals feed which pole, not the process: each
+    chunking equals its own plain-recursion replay to rounding, so the state crosses every
+    chunk boundary exactly (1 spin a chunk, 2 spins with a remainder of 1, the whole ring).
+
+    The same seed with another chunking gives other samples (the bank draws each pole's
+    normals chunk by chunk), with the same law: the ring-offset test below runs both chunkings.
+    """
+    n_spin, n_samp, spin, n_spins = 3, 8, 60.0, 5
+    fs = n_samp / spin
+    nz = RadiometerNoise(2e-4, 0.1, -1.0)
+    f_min = 1.0 / (n_spin * n_spins * spin)
+    outs = {}
+    for chunk_spins in (1, 2, 10):
+        outs[chunk_spins] = circle_noise(n_spin, n_samp, spin, n_spins * spin, nz, np.random.default_rng(21),
+                                         method="stream", chunk_samples=chunk_spins * n_samp)
+        replay = _ar1_replay(n_spin, n_samp, n_spins, chunk_spins, nz, fs, f_min, np.random.default_rng(21))
+        # lfilter and the loop round differently: 1e-12 of the rms
+        np.testing.assert_allclose(outs[chunk_spins], replay, rtol=0, atol=1e-12 * np.std(replay))
+    assert not np.array_equal(outs[1], outs[10])
+
+
+@pytest.mark.parametrize("method,chunk_spins", [("fft", None), ("stream", None), ("stream", 4)])
+def test_circle_noise_ring_offsets_match_theory(method, chunk_spins):
     """The per-ring mean (the stripe offset) has the variance the spectrum predicts."""
     n_spin, n_samp, spin, dwell, spacing = 3, 20, 60.0, 600.0, 900.0   # 10 spins, 5 min gaps
     fs = n_samp / spin
@@ -166,10 +261,11 @@ def test_circle_noise_ring_offsets_match_theory(method):
     length = int(dwell / spin) * n_samp
     rng = np.random.default_rng(11)
     reps = 600
+    chunk = {} if chunk_spins is None else {"chunk_samples": chunk_spins * n_samp}
     means = np.array([circle_noise(n_spin, n_samp, spin, dwell, nz, rng, ring_spacing_s=spacing,
-                                   f_min=fmin, method=method).mean(axis=1) for _ in range(reps)])
+                                   f_min=fmin, method=method, **chunk).mean(axis=1) for _ in range(reps)])
     if method == "fft":
-        n_line = n_spin * length + (n_spin - 1) * int(round((spacing - dwell) * fs))
+        n_line = n_spin * length + (n_spin - 1) * round((spacing - dwell) * fs)
         m = 2 * n_line
         g2 = nz.sigma(fs) ** 2 * (1 + nz._red(np.fft.rfftfreq(m, 1 / fs), fmin))
         c = np.fft.irfft(g2, n=m)
@@ -201,5 +297,5 @@ def test_circle_noise_methods_agree_and_validate(rng):
     d = circle_noise(5, 12, 60.0, 120.0, nz, np.random.default_rng(3), method="stream",
                      chunk_samples=12)
     e = circle_noise(5, 12, 60.0, 120.0, nz, np.random.default_rng(3), method="stream")
-    np.testing.assert_array_equal(c, e)
-    np.testing.assert_array_equal(d.shape, e.shape)
+    np.testing.assert_array_equal(c, e)                            # large -> auto is stream
+    assert d.shape == e.shape  # d (one spin a chunk) by value: test_circle_noise_stream_chunks_continue_exactly

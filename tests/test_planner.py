@@ -7,9 +7,19 @@ import pytest
 from gsc_harmonic.config import RunConfig, SkyConfig
 from gsc_harmonic.conventions import frames_to_euler
 from gsc_harmonic.convolve.harmonic import HarmonicEngine, HarmonicSettings
-from gsc_harmonic.planner import (AccuracyModel, PlanError, check_fits, cube_shape, format_plan, measure_rates,
-                                  plan, plan_command, predict_memory, predict_times)
 from gsc_harmonic.pipeline.paper_run import build_regions, build_sky
+from gsc_harmonic.planner import (
+    PlanError,
+    check_fits,
+    cube_shape,
+    format_plan,
+    measure_rates,
+    plan,
+    plan_command,
+    predict_memory,
+    predict_times,
+)
+from gsc_harmonic.planner.accuracy import PRECISION_FLOOR, SAFETY
 from gsc_harmonic.scan.from_config import scan_from_config
 
 # A small synthetic case: the reference pattern and the synthetic Galaxy at nside 32
@@ -37,7 +47,7 @@ def test_cube_prediction_is_what_ducc0_allocates(rng):
     npsi, nth, nph = cube_shape(lmax, kmax, eps, "float64", npoints, nthreads=0)
     cp = ducc0.totalconvolve.ConvolverPlan(lmax=lmax, kmax=kmax, npoints=npoints, epsilon=eps, nthreads=0)
     assert (npsi, nth, nph) == (cp.Npsi(), cp.Ntheta(), cp.Nphi())
-    cube, alm = predict_memory(lmax, kmax, eps, "float64", npoints, nthreads=0)
+    cube, _alm = predict_memory(lmax, kmax, eps, "float64", npoints, nthreads=0)
     assert cube == npsi * nth * nph * 8
     assert predict_memory(lmax, kmax, eps, "float32", npoints, 0)[0] == np.prod(cube_shape(
         lmax, kmax, eps, "float32", npoints, 0)) * 4
@@ -52,7 +62,7 @@ def test_cube_prediction_is_what_ducc0_allocates(rng):
 
 
 def test_accuracy_model_identities(small):
-    _, sky, p = small
+    _, _sky, p = small
     m = p.model
     for name in m.names:
         # nothing dropped -> no error
@@ -69,25 +79,72 @@ def test_accuracy_model_identities(small):
         assert np.sqrt(np.mean(pm ** 2)) / (m.norm * m.peaks[name]) == pytest.approx(m.rms(name, L, K), rel=1e-4)
 
 
-def test_chosen_settings_meet_target(small):
-    # Run the chosen settings against the harmonic engine at the model's own (lmax_ref, kmax_ref),
-    # epsilon 1e-8, on two rings of the paper scan (360 samples, each ring crosses the Galactic plane):
-    # the maximum error must be <= target x the region's peak |G_r| on the scan.
-    regions, sky, p = small
+# The accuracy check: the default paper scan (all 180 x 180 samples, every ring crossing the
+# Galactic plane) on the synthetic Galaxy at nside 64 (band limit 191).  The default sky (nside 128)
+# passes the same checks (estimate / measured 1.45-1.66, measured on the development machine) but
+# its plan and converged references take ~100 s there, mostly the far region's (383, 256) reference;
+# at nside 64 the whole check is ~15 s.
+ACCURACY = RunConfig(sky=SkyConfig(nside=64))
+
+
+@pytest.fixture(scope="module")
+def accuracy_case():
+    regions = build_regions(ACCURACY.beam)
+    sky = build_sky(ACCURACY.sky)
+    p = plan(ACCURACY, target=1e-3, regions=regions, sky=sky)
+    ptg = frames_to_euler(scan_from_config(ACCURACY.scan).beam_frames()).reshape(-1, 3)
+    return regions, sky, p, ptg
+
+
+def _measured_errors(sky, region, p, ptg, settings):
+    """Max |G(L, K) - G_ref| / peak over the scan for each (L, K), G_ref converged (see below)."""
+    m = p.model
+    # reference at (lmax_ref, K_ref): the smallest K_ref whose rigorous Cauchy-Schwarz bound on the
+    # dropped k > K_ref terms is <= target / 50, so the reference is good to 2 % of the target
+    k_ref = min(p.kmax_ref, next(k for k in (8, 16, 32, 64, 128, 256)
+                                 if k >= p.kmax_ref or m.bound(region.name, p.lmax_ref, k) <= p.target / 50))
+    ref = HarmonicEngine(sky, [region], HarmonicSettings(p.lmax_ref, k_ref, 1e-8), norm=m.norm,
+                         npoints=ptg.shape[0]).convolve_pointing(ptg)[region.name]
+    peak = m.peaks[region.name]
+    out = []
+    for lmax, kmax, eps in settings:
+        g = HarmonicEngine(sky, [region], HarmonicSettings(lmax, kmax, eps), norm=m.norm,
+                           npoints=ptg.shape[0]).convolve_pointing(ptg)[region.name]
+        out.append(float(np.max(np.abs(g - ref))) / peak)
+    return out
+
+
+def test_chosen_settings_meet_target_and_estimate_is_tight(accuracy_case):
+    # The planner promises: each region's maximum error on the scan is <= target x its peak |G_r|,
+    # with predicted = SAFETY (1.5) x estimate + epsilon, the estimate 1-2x the real maximum
+    # (planner.accuracy).  Required here: measured <= target, estimate / measured in [1, 3], and
+    # one step cheaper ((lmax - 1, kmax) or (lmax, kmax - 1), where the cost model makes it
+    # cheaper) is predicted to miss the target: the choice is the cheapest the model allows.
+    # Measured one step cheaper: 0.47-0.69 of the target in lmax, so still within it (the SAFETY
+    # margin and the estimate's own, 1.5 x (1.1-2.0), by design), and 36x over it for the
+    # intermediate region's kmax 1 -> 0.  At the chosen settings: estimate / measured = 1.73
+    # (main), 1.42 (intermediate), 1.15 (far), measured 0.26-0.56 of the target.
+    regions, sky, p, ptg = accuracy_case
     assert p.fits, p.reason
-    geom = scan_from_config(SMALL.scan)
-    ptg = frames_to_euler(geom.beam_frames(slice(0, None, 90))).reshape(-1, 3)
-    norm = p.model.norm
+    m = p.model
     for region, row in zip(regions, p.rows):
+        name, L, K = region.name, row.lmax, row.kmax
         assert row.predicted_error <= p.target
-        chosen = HarmonicEngine(sky, [region], row.settings(), norm=norm, npoints=ptg.shape[0])
-        ref = HarmonicEngine(sky, [region], HarmonicSettings(p.lmax_ref, p.kmax_ref, 1e-8), norm=norm,
-                             npoints=ptg.shape[0])
-        g, g_ref = chosen.convolve_pointing(ptg)[region.name], ref.convolve_pointing(ptg)[region.name]
-        err = np.max(np.abs(g - g_ref))
-        assert err <= p.target * row.peak_K, (region.name, row.lmax, row.kmax, err / row.peak_K)
-        # and the settings are not gratuitously generous: the model predicted within 30x of what happens
-        assert row.estimate <= 30 * max(err / row.peak_K, 1e-6)
+
+        def cost(lm, km, row=row):
+            return sum(predict_times(lm, km, row.epsilon, p.n_samples, row.precision, p.n_samples, row.nthreads,
+                                     p.rates))
+
+        cheaper = [(lm, km) for lm, km in ((L - 1, K), (L, K - 1)) if km >= 0 and cost(lm, km) < cost(L, K)]
+        assert cheaper, name
+        errs = _measured_errors(sky, region, p, ptg, [(L, K, row.epsilon)] + [(lm, km, row.epsilon)
+                                                                           for lm, km in cheaper])
+        assert errs[0] <= p.target, (name, L, K, errs[0])
+        assert 1.0 <= row.estimate / errs[0] <= 3.0, (name, L, K, row.estimate, errs[0])
+        for (lm, km), err in zip(cheaper, errs[1:]):
+            predicted = SAFETY * m.estimate(name, lm, km) + max(row.epsilon, PRECISION_FLOOR[row.precision])
+            assert predicted > p.target, (name, lm, km, predicted)
+            assert err >= errs[0] * (1 - 1e-6), (name, lm, km, err, errs[0])  # dropping more never helps here
 
 
 def test_tiny_memory_limit_is_refused_naming_the_region(small):
@@ -118,10 +175,12 @@ def test_format_plan_lists_every_region(small, capsys, monkeypatch):
     assert "fits: yes" in text and "--set engine.lmax=[" in text
     # plan_command prints the same table and returns 0 when it fits, 1 when not (its plan patched
     # where it looks it up, in gsc_harmonic.planner.report)
-    import gsc_harmonic.planner.report as report
+    from gsc_harmonic.planner import report
     monkeypatch.setattr(report, "plan", lambda cfg, **kw: p)
     assert plan_command(SMALL) == 0
-    assert capsys.readouterr().out == format_plan(p) + "\n"
+    out, text = capsys.readouterr().out, format_plan(p)  # plus the run's whole memory before the verdict
+    assert out.startswith(text.split("\nmemory: ")[0]) and out.endswith(text.splitlines()[-1] + "\n")
+    assert "run memory (every array" in out
     monkeypatch.setattr(report, "plan", lambda cfg, **kw: __import__("dataclasses").replace(p, fits=False, reason="x"))
     assert plan_command(SMALL) == 1
     assert "fits: NO; x" in capsys.readouterr().out
@@ -152,8 +211,8 @@ def test_mission_plan_counts_the_missions_pointings(small):
     # interpolators will see, and the pilot peaks come from the mission's own circles
     from gsc_harmonic.config import apply_overrides
     from gsc_harmonic.pipeline.mission import mission_npoints, pilot_pointing
-    from gsc_harmonic.scan.from_config import scan_from_config
     from gsc_harmonic.planner import MISSION_RATES
+    from gsc_harmonic.scan.from_config import scan_from_config
 
     regions, sky, _ = small
     base = ["scan.preset=planck", f"scan.mission_days={10 * 600 / 86400!r}", "scan.sample_rate_hz=1.0",

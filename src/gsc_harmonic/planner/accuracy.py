@@ -19,8 +19,13 @@ With ``S_l = sum_m |s_lm|^2`` of the sky (galactic, K), three numbers follow
   Its rms over the sphere equals ``rms`` exactly; its maximum carries the sky's
   anisotropy (the Galactic plane), which sets the worst samples.  It is exact
   for an axisymmetric, point-like error pattern and conservative for a spread
-  one; measured on the paper's scan it lies 1-2x above the real maximum error
-  (``validate/calibrate_planner.py``).
+  one.  Measured on the paper's full scan (180 x 180 samples) at the chosen
+  settings for 1e-3 it lies 1.15-1.73x above the real maximum error with the
+  synthetic Galaxy at nside 64 (``tests/test_planner.py``) and 1.45-1.66x at
+  nside 128, the default.  An error made of dropped
+  |k| > 0 beam power can exceed it: the proxy map is an average over psi, and a
+  k != 0 term peaks sqrt(2) above its psi-rms; the far region at nside 32
+  (band limit 95, kmax ~28) measured 1.3-1.36x the estimate.
 
 The spectra come from :func:`~gsc_harmonic.beams.expand.region_beam_alm` at a
 generous (lmax_ref, kmax_ref) (default: the sky's own band limit and
@@ -30,22 +35,22 @@ relative to the peak (:data:`PRECISION_FLOOR`: 1e-4 for float32, whose
 accuracy bottoms out near 1e-5..1e-4), conservative: ducc0 reaches far better
 than epsilon in practice.  The planner's ``predicted_error`` is
 ``SAFETY x estimate + max(epsilon, floor)`` with :data:`SAFETY` = 1.5 (the
-largest measured/estimate ratio seen was 1.03).
+largest measured/estimate ratio seen was 1.36, above).
 """
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from collections.abc import Mapping
 
 import healpy as hp
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["AccuracyModel", "SAFETY", "PRECISION_FLOOR"]
+__all__ = ["PRECISION_FLOOR", "SAFETY", "AccuracyModel"]
 
 #: Relative interpolation-error floor of each precision (float32 bottoms out near 1e-5..1e-4).
 PRECISION_FLOOR: dict[str, float] = {"float64": 1e-12, "float32": 1e-4}
-#: Margin on the proxy-map estimate when planning (measured max error / estimate was 0.4-1.03 on the paper case).
+#: Margin on the proxy-map estimate when planning (measured max error / estimate: 0.58-1.36 on the paper scan).
 SAFETY = 1.5
 
 
@@ -94,7 +99,7 @@ class AccuracyModel:
         self.sky_power = _sky_power(self.sky_alm, L)
         ell = np.arange(L + 1)
         self._w = self.sky_power / (2 * ell + 1)
-        self.nside_proxy = 1 << max(4, int(math.ceil(math.log2(max(L, 1)))))
+        self.nside_proxy = 1 << max(4, math.ceil(math.log2(max(L, 1))))
         self._tail: dict[str, NDArray] = {}
         self._total: dict[str, NDArray] = {}
         self._rms2: dict[str, NDArray] = {}

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,10 +26,18 @@ from ..pipeline.paper_run import build_regions, build_sky
 from ..scan.from_config import scan_from_config
 from ..sky.base import Sky
 from .accuracy import PRECISION_FLOOR, SAFETY, AccuracyModel
-from .cost import DEFAULT_RATES, MISSION_RATES, Rates, _threads, cube_shape, predict_memory, predict_times
+from .cost import (
+    DEFAULT_RATES,
+    MISSION_RATES,
+    Rates,
+    _threads,
+    cube_shape,
+    predict_memory,
+    predict_times,
+)
 from .memory import _size, available_memory_bytes
 
-__all__ = ["PlanError", "RegionPlan", "Plan", "choose_region", "plan"]
+__all__ = ["Plan", "PlanError", "RegionPlan", "choose_region", "plan"]
 
 # the package's name, not this module's: log records keep the name they had before the split
 log = logging.getLogger(__package__)
@@ -187,7 +195,10 @@ def choose_region(model: AccuracyModel, name: str, target: float, *, epsilon: fl
     For each lmax the smallest kmax with ``crest x rms <= budget`` is taken and the cheapest
     (``objective`` = "time": set-up + interpolation; "memory": cube bytes) is checked with the
     proxy-map estimate; the crest factor starts at 1 (max >= rms always) and is raised to the
-    checked candidate's own crest until the check passes.
+    checked candidate's own crest until the check passes.  From the candidate that passes, a
+    strictly cheaper neighbour one step down, (lmax - 1, kmax) or (lmax, kmax - 1), is taken
+    while its estimate still meets the budget (:func:`_descend`): one step cheaper than the
+    answer is predicted to miss the target.
 
     Parameters
     ----------
@@ -248,11 +259,52 @@ def choose_region(model: AccuracyModel, name: str, target: float, *, epsilon: fl
         _, L, K = best
         est = model.estimate(name, L, K)
         if est <= budget:
-            return L, K
+            return _descend(model, name, L, K, budget, cost)
         r = rms[L, K]
         crest = max(crest * 1.25, 1.05 * est / r if r > 0 else crest * 2.0)
     return None
 
+
+def _descend(model: AccuracyModel, name: str, lmax: int, kmax: int, budget: float,
+             cost: Callable[[int, int], float], max_rounds: int = 4) -> tuple[int, int]:
+    """From (lmax, kmax) meeting ``budget``, the cheapest setting below it along lmax, then kmax, that still does.
+
+    The crest-factor search only checks the cheapest candidate of each round, so a cheaper
+    setting whose estimate also meets the budget can remain.  Along each axis (the other held)
+    the smallest value meeting the budget is found by bisection (the estimate falls as more is
+    kept), then the cheapest value between it and the current one is taken (the cost model is
+    not monotonic: FFT sizes), the larger on a tie; rounds repeat until neither axis moves.  From
+    the result neither one-step-cheaper neighbour, (lmax - 1, kmax) or (lmax, kmax - 1), meets
+    the budget at a lower cost.
+    """
+    L, K = int(lmax), int(kmax)
+    rms = model.rms_table(name)
+    known: dict[tuple[int, int], bool] = {}
+
+    def meets(lm: int, km: int) -> bool:
+        if (lm, km) not in known:  # max >= rms: the precomputed rms rules most candidates out for free
+            known[(lm, km)] = bool(rms[lm, km] <= budget) and model.estimate(name, lm, km) <= budget
+        return known[(lm, km)]
+
+    def lowest(lo: int, hi: int, ok: Callable[[int], bool]) -> int:
+        """The smallest v in [lo, hi] with ok(v), ok(hi) holding (bisection)."""
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if ok(mid):
+                hi = mid
+            else:
+                lo = mid + 1
+        return hi
+
+    for _ in range(max_rounds):
+        before = (L, K)
+        l_min = lowest(max(1, K), L, lambda v, k=K: meets(v, k))
+        L = min(range(l_min, L + 1), key=lambda v, k=K: (cost(v, k), -v))
+        k_min = lowest(0, K, lambda v, lm=L: meets(lm, v))
+        K = min(range(k_min, K + 1), key=lambda v, lm=L: (cost(lm, v), -v))
+        if (L, K) == before:
+            break
+    return L, K
 
 
 def _pilot_peaks(sky: Sky, regions: Sequence[Region], ptg: NDArray[np.float64], norm: float, lmax: int,
@@ -294,7 +346,7 @@ def _scan_samples(cfg: RunConfig, pilot_samples: int) -> tuple[int, Callable[[],
         total = scan.n_total * len(cfg.scan.detectors())  # every detector's pointing (one beam centre)
 
         def pilot() -> NDArray[np.float64]:
-            step = max(1, int(round(scan.n_spin * scan.n_samples / max(pilot_samples, 1))))
+            step = max(1, round(scan.n_spin * scan.n_samples / max(pilot_samples, 1)))
             return frames_to_euler(scan.beam_frames(slice(None, None, step), coord="G"))
     return total, pilot
 
@@ -462,8 +514,8 @@ def plan(cfg: RunConfig, n_samples: int | None = None, target: float = 1e-3,
     t0 = time.perf_counter()
     limit_is_machine = memory_limit_bytes is None
     limit = available_memory_bytes() if memory_limit_bytes is None else int(memory_limit_bytes)
-    common = dict(epsilon=epsilon, precision=precision, nthreads=nthreads, npoints=n_samples, n_samples=n_samples,
-                  rates=rates)
+    common = {"epsilon": epsilon, "precision": precision, "nthreads": nthreads, "npoints": n_samples, "n_samples": n_samples,
+                  "rates": rates}
     row_args = (epsilon, precision, nthreads, n_samples, n_samples, rates)
     configured = tuple(_region_row(model, r.name, eng.lmax, eng.kmax, *row_args)
                        for r, eng in zip(regions, cfg.region_engines()))
