@@ -11,6 +11,10 @@
   the defaults :data:`DEFAULT_RATES` and :data:`MISSION_RATES` were measured with
   ``validate/calibrate_planner.py``, see docs/mission.md).  Times scale as
   1 / nthreads from the calibration's thread count (an approximation).
+
+The whole run's memory (pointing, streams, maps and these interpolators together) is
+:func:`gsc_harmonic.planner.memory.run_memory`'s, which takes the cube and a_lm bytes from
+:func:`predict_memory`.
 """
 from __future__ import annotations
 
