@@ -165,7 +165,7 @@ def assert_complete_product(path: Path) -> None:
     elif name == "maps.fits":
         cols = hp.read_map(path, field=None, dtype=None)
         assert len(cols) >= 2
-    elif name == "summary.json":
+    elif name in ("summary.json", "run.json"):
         json.loads(path.read_text(encoding="utf-8"))
     elif name.endswith(".png"):
         data = path.read_bytes()

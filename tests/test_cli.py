@@ -72,7 +72,7 @@ def test_no_command_prints_help_and_fails():
 # ------------------------------------------------------------------ run
 def test_run_writes_exactly_the_products(run_dir):
     top = {p.name for p in run_dir.iterdir()}
-    assert top == PRODUCT_FILES | {"figures"}
+    assert top == PRODUCT_FILES | {"figures", "run.json"}
     for name in PRODUCT_FILES:
         assert (run_dir / name).is_file() and (run_dir / name).stat().st_size > 0
     figs = list((run_dir / "figures").iterdir())
@@ -108,12 +108,10 @@ def test_overwrite_replaces_the_products(run_dir, tmp_path):
                    "--set", "beam.pattern=gaussian"])
     assert rc == 0
     after = tree_digest(out)
-    assert set(after) == set(before)
-    for name in PRODUCT_FILES:
+    # the old run's figures are removed with its other files: no figure of another run stays behind
+    assert set(after) == {n for n in before if not n.startswith("figures")}
+    for name in PRODUCT_FILES | {"run.json"}:
         assert after[name] != before[name], f"{name} was not replaced"
-    for name in after:
-        if name.startswith("figures"):
-            assert after[name] == before[name], "--no-figures must leave the old figures alone"
     assert load_config(out / "config.toml").beam.pattern == "gaussian"
     with h5py.File(out / "tod.h5", "r") as f:
         assert 'pattern = "gaussian"' in f.attrs["config"]

@@ -264,7 +264,8 @@ def test_ctrl_c_during_a_file_write_leaves_no_partial_file(tmp_path):
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     # written before the interrupt: complete; being written: nothing at its final name
-    assert {p.name for p in out.iterdir()} == {"config.toml", "tod.h5"}
+    assert {p.name for p in out.iterdir()} == {"run.json", "config.toml", "tod.h5"}
+    assert json.loads((out / "run.json").read_text())["status"] == "incomplete"  # marked so (file_formats.md)
     _assert_clean(out)
 
 

@@ -15,18 +15,19 @@ import numpy as np
 from ._version import __version__
 from .beams.composite import PiecewisePattern
 from .beams.reference import REFERENCE_TARGETS
-from .beams.reference_files import read_reference_patterns, write_reference_grasp
+from .beams.reference_files import check_reference_edges, read_reference_patterns, write_reference_grasp
 from .beams.reference_response import reference_properties
 from .beams.regions import integrated_fractions, integrated_stokes_fractions, split_regions
 from .config import apply_overrides, config_to_toml, load_config
-from .convolve.harmonic import interpolator_memory_bytes
-from .io.run_dir import prepare_output_dir
+from .io.run_dir import (OutputDirInUseError, ResumeRefusedError, abandon_run_dir, prepare_output_dir,
+                         prepare_run_dir, run_status)
+from .io.run_manifest import finish_run, read_manifest, run_identity
 from .pipeline.comparison_run import run_comparison
-from .pipeline.mission import mission_npoints, run_mission
-from .pipeline.paper_run import harmonic_settings, simulate
+from .pipeline.mission import run_mission
+from .pipeline.mission.run import mission_identity
+from .pipeline.paper_run import simulate
 from .pipeline.run_outputs import write_run
-from .planner import available_memory_bytes, plan_command
-from .scan.from_config import scan_from_config
+from .planner import check_run_memory, plan_command
 
 EPILOG = """\
 examples:
@@ -63,23 +64,31 @@ def _parser() -> argparse.ArgumentParser:
     add_config_args(run)
     run.add_argument("--out", required=False, default=None, metavar="DIR",
                      help="output directory (refused if it exists and is not empty, unless --overwrite); "
-                          "default: output.directory of the configuration")
+                          "default: output.directory of the configuration. DIR/run.json says whether the "
+                          "run in DIR is complete (docs/file_formats.md, \"Run directory\")")
     run.add_argument("--engine", choices=["harmonic", "direct"], default=None,
                      help="convolution engine (default: engine.kind of the configuration, 'harmonic')")
-    run.add_argument("--overwrite", action="store_true", help="replace the files of an existing output directory")
+    again = run.add_mutually_exclusive_group()
+    again.add_argument("--overwrite", action="store_true",
+                       help="replace a previous run in --out: its files are removed first (refused if DIR holds "
+                            "other files)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    run.add_argument("--resume", action="store_true",
-                     help="scan.preset = \"planck\" only: continue an interrupted mission from its last "
-                          "completed chunk (the result equals an uninterrupted run)")
+    again.add_argument("--resume", action="store_true",
+                       help="scan.preset = \"planck\" only: continue the interrupted mission in --out from its "
+                            "last completed chunk (refused unless DIR/run.json is a mission's of the same "
+                            "configuration and input files; the maps and data then equal an uninterrupted run's)")
 
     show = sub.add_parser("show-config", help="print the resolved configuration as TOML")
     add_config_args(show)
 
     pat = sub.add_parser("pattern", help="write the reference pattern's GRASP files and print its response table")
     pat.add_argument("--out", required=True, metavar="DIR",
-                     help="directory for main.grd, intermediate.cut, far.cut")
+                     help="directory for main.grd, intermediate.cut, far.cut (refused if it exists and is not "
+                          "empty, unless --overwrite)")
     pat.add_argument("--edges-deg", type=float, nargs="+", default=[1.2, 5.0], metavar="DEG",
-                     help="region edges for the integrated-response table (default 1.2 5.0)")
+                     help="the two region edges main|intermediate and intermediate|far for the "
+                          "integrated-response table, strictly increasing (default 1.2 5.0)")
+    pat.add_argument("--overwrite", action="store_true", help="replace the files of an existing output directory")
     cmp_ = sub.add_parser("compare", help="GSC against other systematics: beam distortion, 1/f noise, CMB, "
                                           "foregrounds (paper Sect. 5, Figs. 9-12)",
                           description="Run the GSC case, the elliptical main-beam distortion, the 1/f-noise "
@@ -91,13 +100,16 @@ def _parser() -> argparse.ArgumentParser:
     plan = sub.add_parser("plan", help="predict memory, time and accuracy per region; choose lmax/kmax",
                           description="Print the cost and accuracy plan for CONFIG (memory of each region's "
                                       "interpolator, set-up and interpolation time from measured rates, predicted "
-                                      "error) and the cheapest per-region (lmax, kmax) meeting --target. Exits "
-                                      "non-zero, with the reason, if the run would not fit in memory.")
+                                      "error), the cheapest per-region (lmax, kmax) meeting --target, and the "
+                                      "run's predicted peak memory counting every array it allocates (pointing, "
+                                      "streams, maps, interpolators: the estimate 'gsc-harmonic run' checks). "
+                                      "Exits 1, with the reason, if the run would not fit in memory.")
     add_config_args(plan)
     plan.add_argument("--target", type=float, default=1e-3,
                       help="accuracy target, fraction of each region's peak |G| (default 1e-3)")
     plan.add_argument("--memory-limit-gib", type=float, default=None,
-                      help="memory limit in GiB (default: the machine's available memory)")
+                      help="memory the whole run may use, GiB (default: 90 %% of the machine's available "
+                           "memory, as 'gsc-harmonic run' checks)")
     return p
 
 
@@ -125,22 +137,30 @@ def _cmd_run(args) -> int:
     out = args.out or cfg.output.directory
     if not out:
         raise ValueError("no output directory: give --out DIR (or output.directory in the configuration)")
+    if args.engine and args.engine != cfg.engine.kind:  # config.toml and run.json record the engine used
+        cfg = replace(cfg, engine=replace(cfg.engine, kind=args.engine))
     if cfg.scan.preset == "planck":
         return _run_mission(args, cfg, out)
     if args.resume:
-        raise ValueError("--resume applies to scan.preset = \"planck\" missions only")
-    if (args.engine or cfg.engine.kind) == "harmonic":
-        _check_memory(cfg)
+        raise ValueError("--resume applies to scan.preset = \"planck\" missions only; a paper run cannot be "
+                         "continued: run it again (--overwrite replaces it)")
+    _check_memory(cfg)
     comm = _mpi_comm()
-    _prepare_out(out, args.overwrite or cfg.output.overwrite, comm)
     t0 = time.perf_counter()
-    products = simulate(cfg, engine=args.engine, progress=not args.quiet, comm=comm)
-    if products is None:  # an MPI rank other than 0: rank 0 writes the products
-        return 0
-    figures = cfg.output.figures and not args.no_figures
-    if args.engine and args.engine != cfg.engine.kind:
-        cfg = replace(cfg, engine=replace(cfg.engine, kind=args.engine))
-    write_run(out, cfg, products, figures=figures)
+    existed = _existing_state(out)
+    _prepare_out(out, run_identity(cfg), "paper", args.overwrite or cfg.output.overwrite, comm)
+    try:
+        products = simulate(cfg, progress=not args.quiet, comm=comm)
+        if products is None:  # an MPI rank other than 0: rank 0 writes the products
+            return 0
+        write_run(out, cfg, products, figures=cfg.output.figures and not args.no_figures)
+    except KeyboardInterrupt:
+        _abandon(out, existed, comm)
+        print(f"gsc-harmonic: interrupted; {_left_as(out, 'run it again with --overwrite')}", file=sys.stderr)
+        return 130
+    except Exception:  # refused input (a zero pattern, a bad sky file ...): no directory of a run that never began
+        _abandon(out, existed, comm)
+        raise
     if not args.quiet:
         regs = products.signals
         print(f"wrote {out}/ ({products.engine} engine, {products.pixel.size} samples, "
@@ -151,41 +171,73 @@ def _cmd_run(args) -> int:
     return 0
 
 
-def _prepare_out(out: str, overwrite: bool, comm, *, resume: bool = False,
+def _existing_state(out: str) -> str:
+    """``"missing"``, ``"empty"`` or ``"used"``: what ``out`` was before this run prepared it."""
+    p = Path(out)
+    if not p.is_dir():
+        return "missing"
+    return "used" if any(p.iterdir()) else "empty"
+
+
+def _abandon(out: str, before: str, comm) -> None:
+    """Rank 0 undoes the preparation of a run that wrote nothing into a directory that was missing or empty
+    (a directory an ``--overwrite`` emptied stays marked incomplete)."""
+    if before != "used" and (comm is None or comm.Get_rank() == 0):
+        abandon_run_dir(out, existed=before == "empty")
+
+
+def _left_as(out: str, then: str) -> str:
+    """What an interrupted run left in ``out`` (its run.json says), for the interrupt message."""
+    if run_status(out) == "incomplete":
+        return f"{out} is marked incomplete (run.json status \"incomplete\"): {then}"
+    return f"nothing in {out} was changed"
+
+
+def _prepare_out(out: str, identity: dict, kind: str, overwrite: bool, comm, *, resume: bool = False,
                  hint: str = "or pass --overwrite") -> None:
-    """Rank 0 prepares the output directory (``resume``: keep what is there); every rank
-    raises the same FileExistsError, with ``hint``, if it may not be used."""
-    error = None
+    """Rank 0 prepares the output directory and marks it incomplete (``prepare_run_dir``, docs/file_formats.md,
+    "Run directory"); every rank raises the same error, a non-empty directory's with ``hint``, if it may not be used."""
+    error: Exception | None = None
     if comm is None or comm.Get_rank() == 0:
-        if resume:
-            Path(out).mkdir(parents=True, exist_ok=True)
-        else:
-            try:
-                prepare_output_dir(out, overwrite=overwrite)
-            except FileExistsError as exc:
-                error = f"{exc} ({hint})"
+        try:
+            prepare_run_dir(out, kind=kind, identity=identity, overwrite=overwrite, resume=resume)
+        except OutputDirInUseError as exc:
+            error = OutputDirInUseError(f"{exc} ({hint})")
+        except ResumeRefusedError as exc:
+            error = ResumeRefusedError(f"{exc}: choose another --out or pass --overwrite to start it again")
+        except (OSError, ValueError) as exc:  # --out is a file, foreign files under --overwrite, ...
+            error = exc
     if comm is not None:
-        error = comm.bcast(error, root=0)
-    if error:
-        raise FileExistsError(error)
+        message = comm.bcast(None if error is None else str(error), root=0)
+        if error is None and message is not None:
+            error = FileExistsError(message)
+    if error is not None:
+        raise error
 
 
 def _run_mission(args, cfg, out: str) -> int:
     """A full mission (scan.preset = "planck"): streamed chunk by chunk, resumable."""
-    if (args.engine or cfg.engine.kind) != "harmonic":
+    if cfg.engine.kind != "harmonic":
         raise ValueError("scan.preset = \"planck\" runs use the harmonic engine only (the direct sum of "
                          "~1e9 samples is not affordable)")
     _check_memory(cfg)
     comm = _mpi_comm()  # chunks split over the ranks; rank 0 writes every file
     rank = 0 if comm is None else comm.Get_rank()
-    _prepare_out(out, args.overwrite or cfg.output.overwrite, comm, resume=args.resume,
-                 hint="or pass --overwrite, or --resume to continue it")
     t0 = time.perf_counter()
+    existed = _existing_state(out)
+    _prepare_out(out, mission_identity(cfg), "mission", args.overwrite or cfg.output.overwrite, comm,
+                 resume=args.resume, hint="or pass --overwrite, or --resume to continue it")
     try:
         res = run_mission(cfg, out, resume=args.resume, progress=not args.quiet and rank == 0, comm=comm)
-    except KeyboardInterrupt:
-        print("gsc-harmonic: interrupted; completed chunks are kept: rerun with --resume", file=sys.stderr)
-        return 130
+    except Exception:  # refused input before the first chunk: no directory of a mission that never began
+        _abandon(out, existed, comm)
+        raise
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM, at a chunk boundary: 128 + the signal's number
+        _abandon(out, existed, comm)
+        then = "its completed chunks are kept: rerun with --resume to continue"
+        if rank == 0:  # under MPI every rank stops; rank 0, which writes the files, says what is left
+            print(f"gsc-harmonic: interrupted; {_left_as(out, then)}", file=sys.stderr)
+        return int(getattr(exc, "exit_status", 130))
     if res is None:  # an MPI worker
         return 0
     if not args.quiet:
@@ -206,19 +258,13 @@ def _mpi_comm():
 
 
 def _check_memory(cfg) -> None:
-    """Refuse a harmonic run whose interpolator cubes would not fit in the available memory."""
-    if cfg.scan.preset == "planck":  # the engine's npoints hint is the mission's sample count
-        n = mission_npoints(scan_from_config(cfg.scan), cfg.mission.ring_set_reuse)
-    else:
-        n = cfg.scan.n_spin * cfg.scan.n_samples
-    need = {name: interpolator_memory_bytes(s.lmax, s.kmax, s.epsilon, s.precision, npoints=max(n, 1))
-            for name, s in zip(cfg.region_names, harmonic_settings(cfg))}
-    have = available_memory_bytes()
-    if sum(need.values()) > 0.9 * have:
-        worst = max(need, key=need.get)
-        raise ValueError(f"the interpolators need {sum(need.values()) / 2**30:.1f} GiB (region {worst}: "
-                         f"{need[worst] / 2**30:.1f} GiB) but {have / 2**30:.1f} GiB are available; "
-                         f"see 'gsc-harmonic plan' for cheaper lmax/kmax or use engine.precision=\"float32\"")
+    """Refuse a run whose predicted peak memory exceeds 90 % of the available memory.
+
+    Every array the run allocates is counted (:func:`gsc_harmonic.planner.memory.run_memory`: pointing,
+    streams, maps, the pattern quadrature, the sky, the interpolators), the same estimate
+    ``gsc-harmonic plan`` prints; the one-line error names the largest parts and the keys behind them.
+    """
+    check_run_memory(cfg, engine=cfg.engine.kind)
 
 
 def _cmd_show_config(args) -> int:
@@ -227,15 +273,23 @@ def _cmd_show_config(args) -> int:
 
 
 def _cmd_pattern(args) -> int:
-    paths = write_reference_grasp(args.out)
+    edges_deg = check_reference_edges(args.edges_deg, what="--edges-deg")  # before anything is written
+    out = Path(args.out)
+    try:
+        prepare_output_dir(out, overwrite=args.overwrite)
+    except FileExistsError as exc:
+        if not out.is_dir():
+            raise
+        raise FileExistsError(f"output directory {out} exists and is not empty; choose another one or pass "
+                              f"--overwrite to replace its main.grd, intermediate.cut, far.cut") from exc
+    paths = write_reference_grasp(out)
     pats = read_reference_patterns(paths)
-    edges = np.radians(args.edges_deg)
-    regions = split_regions([pats["main"], pats["intermediate"], pats["far"]] if len(edges) == 2 else pats["far"],
-                            edges=edges)
+    edges = np.radians(edges_deg)
+    regions = split_regions([pats["main"], pats["intermediate"], pats["far"]], edges=edges)
     fr = integrated_fractions(regions)
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     print("\nintegrated response of the files read back (fraction of the whole pattern):")
-    bounds = [0.0] + list(args.edges_deg) + [180.0]
+    bounds = [0.0, *edges_deg, 180.0]
     for (name, f), lo, hi in zip(fr.items(), bounds[:-1], bounds[1:]):
         print(f"  {name:>14s}  {lo:6.2f} - {hi:6.2f} deg  {f:9.4%}")
     print("\npolarized fractions of the files read back (the region's integrals of Q, U, |P|, V over its I; "
@@ -243,20 +297,21 @@ def _cmd_pattern(args) -> int:
     for name, pf in integrated_stokes_fractions(regions).items():
         print(f"  {name:>14s}  Q/I {pf['Q']:+8.4f}  U/I {pf['U']:+8.4f}  |P|/I {pf['P']:7.4f}  V/I {pf['V']:+8.4f}  "
               f"cx/co {pf['cross_to_co']:7.4f}")
-    if len(edges) == 2:
-        whole = PiecewisePattern([pats["main"], pats["intermediate"], pats["far"]], edges, name="reference (files)")
-        props = reference_properties(whole)
-        print("\nreference targets (paper Sects. 2.2-2.3), measured on the files read back:")
-        for key, tgt in REFERENCE_TARGETS.items():
-            want = (f"{tgt['value']} +- {tgt['tol']}" if "value" in tgt else
-                    f"in {tgt['range']}" if "range" in tgt else f"<= {tgt['max']}")
-            print(f"  {key:>24s}  {float(props[key]):12.6g}   target {want} {tgt.get('unit', '')}")
+    whole = PiecewisePattern([pats["main"], pats["intermediate"], pats["far"]], edges, name="reference (files)")
+    props = reference_properties(whole)
+    print("\nreference targets (paper Sects. 2.2-2.3), measured on the files read back:")
+    for key, tgt in REFERENCE_TARGETS.items():
+        want = (f"{tgt['value']} +- {tgt['tol']}" if "value" in tgt else
+                f"in {tgt['range']}" if "range" in tgt else f"<= {tgt['max']}")
+        print(f"  {key:>24s}  {float(props[key]):12.6g}   target {want} {tgt.get('unit', '')}")
     return 0
 
 
 def _cmd_compare(args) -> int:
-    prepare_output_dir(args.out, overwrite=False)
+    prepare_run_dir(args.out, kind="compare", identity={"paper_resolution": bool(args.paper_resolution)})
+    manifest = read_manifest(args.out)
     result = run_comparison(args.out, paper_resolution=args.paper_resolution, progress=not args.quiet)
+    finish_run(args.out, manifest, result["paths"].values())
     if not args.quiet:
         print(f"wrote {args.out}/ (comparison.md, comparison.json, figures/)")
         print(Path(args.out, "comparison.md").read_text() if Path(args.out, "comparison.md").exists() else result)
@@ -266,6 +321,35 @@ def _cmd_compare(args) -> int:
 def _cmd_plan(args) -> int:
     limit = None if args.memory_limit_gib is None else int(args.memory_limit_gib * 2**30)
     return plan_command(_load(args), target=args.target, memory_limit_bytes=limit)
+
+
+def _error_line(exc: BaseException, args) -> str:
+    """One line for an exception that escaped a command (the traceback is shown with -v only).
+
+    A ValueError, KeyError or OSError the package raised (ConfigError, GraspFormatError,
+    FileExistsError, ...) names its file or key itself and is printed as it is; a MemoryError
+    (numpy's included) adds the hint to run ``gsc-harmonic plan``; anything else (a ducc0
+    RuntimeError, an h5py OSError, a library's ValueError, ...) gets its type and the command,
+    configuration and output directory it happened in.  Line breaks are folded.
+    """
+    msg = str(exc).strip()
+    if "Assertion failure" in msg:  # ducc0: "<file>: <line> (<function>):\n\nAssertion failure\n<what>"
+        msg = "ducc0 assertion failure: " + msg.split("Assertion failure", 1)[1].strip()
+    msg = " ".join(part.strip() for part in msg.splitlines() if part.strip()) or type(exc).__name__
+    if isinstance(exc, MemoryError):
+        return (f"out of memory: {msg}; 'gsc-harmonic plan' with the same configuration and --set options "
+                f"shows what the run needs")
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    raised_here = tb is not None and str(tb.tb_frame.f_globals.get("__name__", "")).startswith("gsc_harmonic")
+    if raised_here and isinstance(exc, (ValueError, KeyError, OSError)):
+        return msg
+    config = getattr(args, "config", None)
+    where = [f"'gsc-harmonic {args.command}'", f"configuration {config}" if config else "the default configuration"]
+    if getattr(args, "out", None):
+        where.append(f"output {args.out}")
+    return f"{type(exc).__name__}: {msg} (in {', '.join(where)}; -v shows the traceback)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -283,10 +367,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("gsc-harmonic: interrupted; no partial file was left behind", file=sys.stderr)
         return 130
-    except (ValueError, OSError, KeyError) as exc:  # ConfigError, GraspFormatError, FileExistsError, ...
+    except Exception as exc:  # ConfigError, GraspFormatError, FileExistsError, MemoryError, ducc0, h5py, ...
         if args.verbose:
             raise
-        print(f"gsc-harmonic: error: {exc}", file=sys.stderr)
+        print(f"gsc-harmonic: error: {_error_line(exc, args)}", file=sys.stderr)
         return 2
 
 

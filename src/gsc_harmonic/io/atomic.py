@@ -24,7 +24,7 @@ import numpy as np
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["PathLike", "atomic_path", "write_text", "write_json", "read_json", "to_jsonable"]
+__all__ = ["PathLike", "atomic_path", "os_error_naming", "write_text", "write_json", "read_json", "to_jsonable"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -71,7 +71,9 @@ def atomic_path(final_path: PathLike, *, suffix: str = "") -> Iterator[Path]:
     On normal exit the temporary file is fsync'ed and ``os.replace``'d onto
     ``final_path``; an existing file there is replaced atomically.  On any
     exception, ``KeyboardInterrupt`` included, the temporary file is removed,
-    ``final_path`` is left as it was, and the exception propagates.
+    ``final_path`` is left as it was, and the exception propagates; an ``OSError``
+    (disk full, a file-size limit, permissions) is raised again as an ``OSError``
+    of the same errno whose message names ``final_path``.
 
     Raises
     ------
@@ -80,19 +82,42 @@ def atomic_path(final_path: PathLike, *, suffix: str = "") -> Iterator[Path]:
     """
     final = Path(final_path)
     tmp = _temp_name(final, suffix)
-    if tmp.exists():  # left over by a killed process that had our pid
-        tmp.unlink()
     try:
-        yield tmp
-        if not tmp.exists():
-            raise FileNotFoundError(f"nothing was written to {tmp} for {final}")
-        _fsync_file(tmp)
-        os.replace(tmp, final)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
+        if tmp.exists():  # left over by a killed process that had our pid
             tmp.unlink()
-        raise
+        try:
+            yield tmp
+            written = tmp.exists()
+            if written:
+                _fsync_file(tmp)
+                os.replace(tmp, final)
+        except BaseException:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+            raise
+    except OSError as exc:
+        raise os_error_naming(exc, final, tmp) from exc
+    if not written:
+        raise FileNotFoundError(f"nothing was written to {tmp} for {final}")
     logger.debug("wrote %s", final)
+
+
+def os_error_naming(exc: OSError, path: PathLike, temporary: PathLike | None = None) -> OSError:
+    """``exc`` again, with a message that names ``path`` (a disk-full error from a library names no file).
+
+    ``exc`` itself when its message already names ``path``; otherwise an ``OSError`` of
+    the same errno (hence the same subclass), ``"cannot write <path>: <reason>"``, keeping
+    the name of any other file than ``temporary`` that ``exc`` names.
+    """
+    final = Path(path)
+    if str(final) in str(exc):
+        return exc
+    detail = exc.strerror if (exc.strerror and exc.errno is not None) else (str(exc) or type(exc).__name__)
+    if exc.filename and (temporary is None or Path(exc.filename) != Path(temporary)):
+        detail += f": {exc.filename}"
+    if exc.errno is None:
+        return OSError(f"cannot write {final}: {detail}")
+    return OSError(exc.errno, f"cannot write {final}: {detail}")  # OSError(errno, ...) picks the subclass
 
 
 def write_text(path: PathLike, text: str) -> Path:

@@ -6,11 +6,13 @@ name.  The root attribute ``format`` identifies the file (``FORMAT``).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
 from typing import Any, Mapping
 
+import ducc0
 import h5py
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +20,7 @@ from numpy.typing import NDArray
 from ..._version import __version__
 from ...config import MissionConfig
 from ...convolve.harmonic import HarmonicEngine
+from ...io.run_manifest import describe_differences, identity_differences
 from ...maps.binning import UNSEEN
 from ...maps.pol_binning import POL_RCOND_THRESHOLD
 from ...scan.planck import PlanckScan
@@ -69,11 +72,24 @@ def compression(kind: str, layout: str) -> dict[str, Any]:
 
 
 def default_identity(scan: PlanckScan, engine: HarmonicEngine, options: MissionConfig, nside: int) -> str:
-    """What must match to resume a file (its ``identity`` attribute): scan, engine settings, options, nside."""
-    settings = [dict(lmax=s.lmax, kmax=s.kmax, epsilon=s.epsilon, precision=s.precision) for s in engine.settings]
+    """What must match to resume a file (its ``identity`` attribute, a JSON object) without a configuration.
+
+    The scan, the engine's settings (with the thread count the interpolation resolves to:
+    ducc0's last bits depend on it), the regions' names and integrals, the
+    normalisation, the options, the nside, and the sky's name and the sha256 of the
+    a_lm each region's interpolator takes (two skies of one name differ there).
+    :func:`~.run.run_mission` passes :func:`~.run.mission_identity` instead.
+    """
+    settings = [dict(lmax=s.lmax, kmax=s.kmax, epsilon=s.epsilon, precision=s.precision,
+                     threads=int(s.nthreads) or int(ducc0.misc.thread_pool_size())) for s in engine.settings]
+    sky = hashlib.sha256()
+    for r, s in zip(engine.regions, engine.settings):
+        alm = engine.sky.alm_teb(s.lmax) if engine.ncomp[r.name] == 3 else engine.sky.alm(s.lmax)
+        sky.update(np.ascontiguousarray(alm).tobytes())
     return json.dumps(dict(scan=repr(scan), settings=settings, regions=[r.name for r in engine.regions],
-                           norm=repr(engine.norm), options=repr(options), nside=int(nside), sky=engine.sky.name),
-                      sort_keys=True)
+                           integrals={k: repr(v) for k, v in engine.integrals.items()}, norm=repr(engine.norm),
+                           options=repr(options), nside=int(nside), sky=engine.sky.name,
+                           sky_sha256=sky.hexdigest()), sort_keys=True)
 
 
 def _root_attrs(plan: ChunkPlan, scan: PlanckScan, engine: HarmonicEngine, options: MissionConfig,
@@ -170,8 +186,11 @@ def check_resumable(f: h5py.File, path: Path, identity: str, polarized: bool | N
     if f.attrs.get("format") != FORMAT:
         raise ValueError(f"{path} is not a {FORMAT} file (format = {f.attrs.get('format')!r}); cannot resume it")
     stored = f.attrs.get("identity")
-    if stored != identity:
-        diff = _identity_diff(stored, identity)
+    if isinstance(stored, bytes):
+        stored = stored.decode("utf-8")
+    old, new = _json_or_text(stored), _json_or_text(identity)
+    if old != new:
+        diff = describe_differences(identity_differences(old, new))
         raise ValueError(f"{path} was written by a different configuration; cannot resume it"
                          + (f" (differs in {diff})" if diff else ""))
     if polarized is not None and polarized != (STATE_POL_ATA in f):
@@ -180,19 +199,12 @@ def check_resumable(f: h5py.File, path: Path, identity: str, polarized: bool | N
                          "resume it: start again")
 
 
-def _identity_diff(a: Any, b: str) -> str:
+def _json_or_text(text: Any) -> Any:
+    """An identity attribute: the JSON object it holds, or the text itself (an older or hand-made file)."""
     try:
-        da, db = json.loads(a), json.loads(b)
+        return json.loads(text)
     except (TypeError, ValueError):
-        return ""
-    keys = []
-    for k in sorted(set(da) | set(db)):
-        va, vb = da.get(k), db.get(k)
-        if isinstance(va, dict) and isinstance(vb, dict):
-            keys += [f"{k}.{kk}" for kk in sorted(set(va) | set(vb)) if va.get(kk) != vb.get(kk)]
-        elif va != vb:
-            keys.append(k)
-    return ", ".join(keys)
+        return text
 
 
 def read_state(f: h5py.File) -> MissionState:

@@ -9,13 +9,16 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+import ducc0
 import h5py
 
 from ...beams.regions import region_integral
-from ...config import RunConfig, config_to_dict, config_to_toml
+from ...config import RunConfig, config_to_toml
 from ...convolve.harmonic import HarmonicEngine
-from ...io.atomic import write_json, write_text
+from ...io.atomic import os_error_naming, write_json, write_text
 from ...io.maps_fits import write_iqu_maps_fits, write_maps_fits
+from ...io.run_dir import check_resumable_dir
+from ...io.run_manifest import begin_run, finish_run, read_manifest, run_identity
 from ...maps.pol_binning import POL_RCOND_THRESHOLD
 from ...scan.from_config import scan_from_config
 from ..paper_run import build_regions, build_sky, harmonic_settings
@@ -26,15 +29,25 @@ from .stream import MissionResult, stream_mission
 
 log = logging.getLogger(__name__)
 
-__all__ = ["run_mission", "mission_summary", "config_identity"]
+__all__ = ["run_mission", "mission_summary", "mission_identity", "config_identity"]
+
+
+def mission_identity(cfg: RunConfig) -> dict[str, Any]:
+    """What must match to resume a configured mission (``run.json``'s and ``mission.h5``'s ``identity``).
+
+    :func:`~gsc_harmonic.io.run_manifest.run_identity` (the configuration, ``output.nside``
+    included, and the sha256 of every input file) and ``threads``, the thread count of the
+    interpolation: ``engine.nthreads``, or ducc0's default when it is 0.  ducc0's results
+    differ in the last bits (~1e-16 relative) between thread counts, so a mission continued
+    with another count would not equal an uninterrupted one (docs/mission.md).
+    """
+    threads = int(cfg.engine.nthreads) or int(ducc0.misc.thread_pool_size())
+    return run_identity(cfg, threads=threads)
 
 
 def config_identity(cfg: RunConfig) -> str:
-    """What must match to resume a configured mission: the configuration but its output and thread count."""
-    d = config_to_dict(cfg)
-    d.pop("output", None)
-    d["engine"].pop("nthreads", None)  # results do not depend on the thread count
-    return json.dumps(d, sort_keys=True)
+    """:func:`mission_identity` as JSON text (the ``identity`` attribute of ``mission.h5``)."""
+    return json.dumps(mission_identity(cfg), sort_keys=True)
 
 
 def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = False, progress: bool = True,
@@ -52,11 +65,15 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
     cfg : RunConfig
         ``scan.preset = "planck"``, ``engine.kind = "harmonic"``; ``[mission]`` sets the streaming.
     out_dir : path-like
-        Created if missing (the caller decides whether a non-empty one may be used).
+        Created if missing (the caller decides whether a non-empty one may be used:
+        :func:`gsc_harmonic.io.run_dir.prepare_run_dir`).  Its manifest ``run.json`` is
+        written first (``"status": "incomplete"``) and last (``"complete"``, the product
+        files listed; docs/file_formats.md, "Run directory").
     resume : bool
-        Continue ``mission.partial.h5`` from its last committed chunk (it must have been
-        written by the same configuration, ``output`` and ``engine.nthreads`` aside); start
-        afresh when there is none; only rewrite the products when ``mission.h5`` is complete.
+        Continue ``mission.partial.h5`` from its last committed chunk; start afresh when
+        there is none; only rewrite the products when ``mission.h5`` is complete.  The
+        directory's manifest (when it has one) and the file must have been written with the
+        same :func:`mission_identity` (a ValueError names the keys that differ, old -> new).
         ``False``: start from scratch (replacing any partial file).
     progress : bool
         tqdm progress bar.
@@ -76,10 +93,10 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
                          "(the direct engine cannot stream a mission)")
     rank = 0 if comm is None else int(comm.Get_rank())
     out = Path(out_dir)
-    if rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
     final, partial = out / MISSION_FILE, out / PARTIAL_FILE
-    identity = config_identity(cfg)
+    ident = mission_identity(cfg)
+    identity = json.dumps(ident, sort_keys=True)
+    manifest = _start(out, ident, identity, resume, comm)
     timings: dict[str, float] = {}
     scan = scan_from_config(cfg.scan)
     t0 = time.perf_counter()
@@ -104,27 +121,69 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
                                 npoints=mission_npoints(scan, cfg.mission.ring_set_reuse))
         timings["engine_setup_s"] = time.perf_counter() - t0
         timings.update({f"harmonic/{k}": v for k, v in engine.timings.items()})
-        result = stream_mission(scan, engine, partial, options=cfg.mission, nside=cfg.output.nside,
-                                resume=resume, progress=progress, nthreads=cfg.engine.nthreads,
-                                attrs={"config": config_to_toml(cfg)}, identity=identity, on_chunk=on_chunk,
-                                comm=comm)
-        if result is None:  # an MPI worker: rank 0 writes the products
-            return None
+        try:
+            result = stream_mission(scan, engine, partial, options=cfg.mission, nside=cfg.output.nside,
+                                    resume=resume, progress=progress, nthreads=cfg.engine.nthreads,
+                                    attrs={"config": config_to_toml(cfg)}, identity=identity, on_chunk=on_chunk,
+                                    comm=comm)
+            if result is None:  # an MPI worker: rank 0 writes the products
+                return None
+            os.replace(partial, final)
+        except OSError as exc:  # e.g. disk full inside h5py, whose message names no file
+            raise os_error_naming(exc, partial) from exc
         timings.update(result.timings)
         timings.update({f"harmonic/{k}": v for k, v in engine.timings.items()})
-        os.replace(partial, final)
         result.path = final
     result.timings = timings
-    if result.pol is None:
-        write_maps_fits(out / "maps.fits", result.maps, result.hits, nside=cfg.output.nside, coord="G")
-    else:
-        write_iqu_maps_fits(out / "maps.fits", result.pol.maps, result.hits, nside=cfg.output.nside,
-                            rcond_threshold=result.pol.rcond_threshold, coord="G")
-    write_text(out / "config.toml", config_to_toml(cfg))
-    summary = mission_summary(result, {k: v / norm for k, v in integrals.items()})
-    summary["mpi_ranks"] = 1 if comm is None else int(comm.Get_size())
-    write_json(out / "summary.json", summary)
+    files = _write_products(out, cfg, result, {k: v / norm for k, v in integrals.items()}, comm)
+    finish_run(out, manifest, [final, *files])
     return result
+
+
+def _start(out: Path, identity: dict[str, Any], identity_text: str, resume: bool, comm: Any) -> dict[str, Any] | None:
+    """Rank 0: check that a resumed directory and file hold this mission, then mark ``out`` incomplete.
+
+    Returns the manifest written (None on the other ranks); under MPI every rank raises
+    rank 0's error, if any.
+    """
+    manifest, error = None, None
+    if comm is None or comm.Get_rank() == 0:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            if resume:
+                if read_manifest(out) is not None:
+                    check_resumable_dir(out, identity)
+                final, partial = out / MISSION_FILE, out / PARTIAL_FILE
+                started = final if final.exists() else partial
+                if started.exists():
+                    with h5py.File(started, "r") as f:
+                        check_resumable(f, started, identity_text)
+            manifest = begin_run(out, "mission", identity, resume=resume)
+        except Exception as exc:
+            if comm is None:
+                raise
+            error = exc
+    if comm is not None:
+        message = comm.bcast(None if error is None else str(error), root=0)
+        if error is not None:
+            raise error
+        if message is not None:
+            raise ValueError(message)
+    return manifest
+
+
+def _write_products(out: Path, cfg: RunConfig, result: MissionResult, fractions: Mapping[str, float],
+                    comm: Any) -> list[Path]:
+    """``maps.fits``, ``config.toml`` and ``summary.json`` of a complete mission (rank 0); the paths written."""
+    if result.pol is None:
+        maps = write_maps_fits(out / "maps.fits", result.maps, result.hits, nside=cfg.output.nside, coord="G")
+    else:
+        maps = write_iqu_maps_fits(out / "maps.fits", result.pol.maps, result.hits, nside=cfg.output.nside,
+                                   rcond_threshold=result.pol.rcond_threshold, coord="G")
+    conf = write_text(out / "config.toml", config_to_toml(cfg))
+    summary = mission_summary(result, fractions)
+    summary["mpi_ranks"] = 1 if comm is None else int(comm.Get_size())
+    return [Path(maps), conf, write_json(out / "summary.json", summary)]
 
 
 def _result_from_file(path: Path, identity: str) -> MissionResult:
