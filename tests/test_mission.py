@@ -235,7 +235,9 @@ def test_resume_refuses_a_different_run(engine, tmp_path):
 
 def test_maps_only_and_disabled_reuse(engine, tmp_path):
     scan = PlanckScan(sample_rate=1.37, spin_period=60.0, pointing_period=600.0, mission_duration=3 * 600.0)
-    res = _stream(engine, tmp_path / "m.h5", scan=scan, options=dict(write_tod=False, write_pointing=False))
+    # the brute-force time line (with reuse: resampled circles, tests/test_circle_resampling.py)
+    res = _stream(engine, tmp_path / "m.h5", scan=scan,
+                  options=dict(write_tod=False, write_pointing=False, ring_set_reuse=False))
     assert res.layout == "timeline"  # 82.2 samples per spin: phases do not repeat
     with h5py.File(tmp_path / "m.h5", "r") as f:
         assert "signal" not in f and "pointing" not in f and f.attrs["complete"]
@@ -425,7 +427,8 @@ def test_four_polarized_detectors_on_a_time_line_that_does_not_repeat(engine, tm
     # 82.2 samples per spin: every sample binned, detector by detector (no fold)
     scan = PlanckScan(sample_rate=1.37, spin_period=60.0, pointing_period=600.0, mission_duration=3 * 600.0,
                       detectors=LFI30)
-    res = _stream(engine, tmp_path / "m.h5", scan=scan, options=dict(write_tod=False, write_pointing=False))
+    res = _stream(engine, tmp_path / "m.h5", scan=scan,  # brute force; resampled circles: test_circle_resampling
+                  options=dict(write_tod=False, write_pointing=False, ring_set_reuse=False))
     assert res.layout == "timeline" and res.pol is not None
     ref, ptg = _brute_force(engine, scan)
     pix = np.concatenate([pixel_of_pointing(ptg[d.name][:, 0], ptg[d.name][:, 1], NSIDE) for d in scan.detectors])

@@ -22,7 +22,7 @@ from ..config import RunConfig
 from ..conventions import frames_to_euler
 from ..convolve.harmonic import HarmonicEngine, HarmonicSettings
 from ..pipeline.mission import mission_npoints, pilot_pointing
-from ..pipeline.paper_run import build_regions, build_sky
+from ..pipeline.paper_run import build_regions, build_sky, harmonic_settings
 from ..scan.from_config import scan_from_config
 from ..sky.base import Sky
 from .accuracy import PRECISION_FLOOR, SAFETY, AccuracyModel
@@ -338,7 +338,8 @@ def _scan_samples(cfg: RunConfig, pilot_samples: int) -> tuple[int, Callable[[],
     """
     scan = scan_from_config(cfg.scan)
     if cfg.scan.preset == "planck":  # the mission: every pointing the interpolators will see
-        total = mission_npoints(scan, cfg.mission.ring_set_reuse)
+        # resampled circles: their phase count follows the configured regions' largest lmax
+        total = mission_npoints(scan, cfg.mission.ring_set_reuse, lmax=max(s.lmax for s in harmonic_settings(cfg)))
 
         def pilot() -> NDArray[np.float64]:
             return pilot_pointing(scan, pilot_samples)

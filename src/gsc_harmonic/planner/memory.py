@@ -386,7 +386,8 @@ def _mission_stages(cfg: RunConfig, regions: Sequence[Region], settings: Sequenc
     scan = scan_from_config(cfg.scan)
     npix_sky, ncomp, sky_txt = _npix_sky(cfg)
     pol = is_polarized(ncomp == 3, [x.psi_pol for x in scan.detectors])
-    plan = ChunkPlan.from_scan(scan, cfg.mission, cfg.output.nside, polarized=pol)
+    plan = ChunkPlan.from_scan(scan, cfg.mission, cfg.output.nside, polarized=pol,
+                               lmax=max(s.lmax for s in settings))
     nreg, d, npix = len(regions), plan.n_det, plan.npix
     m = plan.n_det * plan.chunk_periods * int(plan.samples_per_spin) if plan.rings else plan.longest_chunk
     slots = min(2, plan.n_chunks)
@@ -404,7 +405,8 @@ def _mission_stages(cfg: RunConfig, regions: Sequence[Region], settings: Sequenc
     _stage(stages, "pattern quadrature", {**sky, "pattern quadrature": blk})
     _stage(stages, "sky", {"sky scratch": _sky_scratch(cfg, npix_sky, ncomp)})
     cubes, alms, drivers["interpolators"] = _interpolators(regions, settings,
-                                                           mission_npoints(scan, cfg.mission.ring_set_reuse),
+                                                           mission_npoints(scan, cfg.mission.ring_set_reuse,
+                                                                           lmax=max(s.lmax for s in settings)),
                                                            ncomp == 3)
     drivers["a_lm"] = "engine.lmax, engine.kmax"
     # a time line fills two reused buffers; a ring set's pointing is new per chunk (kept by a written chunk)

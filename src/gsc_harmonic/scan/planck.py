@@ -531,3 +531,49 @@ class PlanckScan:
         for i in range(len(periods)):
             self._fill(c, s, a[i], b[i], out[i])
         return out
+
+    # ------------------------------------------------------------ held circles (stepped axis)
+    def pointing_detectors(self, ranges: Sequence[tuple[int, int]], detectors: Sequence[Detector], *,
+                           out: NDArray[np.float64], pixel_nside: int, pixel_out: NDArray[np.int64],
+                           nthreads: int = 1) -> None:
+        """:meth:`pointing` and its pixels of sample ranges, for several detectors at once, stepped axis.
+
+        ``ranges`` lists (lo, hi), lo <= k < hi, each inside one pointing period; ``out`` (n_det,
+        n, 3) and ``pixel_out`` (n_det, n), n the ranges' total, get the ranges one after the other
+        with what :meth:`pointing` gives each detector, bit for bit (the same pieces, phases,
+        quaternions and arithmetic; the phase's half-angle cosine and sine are computed once per
+        piece for all detectors): the pointing and pixels of the mission's resampled circles
+        (``gsc_harmonic.pipeline.mission.circle_resampling``).
+        """
+        import ducc0
+
+        nd, n = len(detectors), int(sum(hi - lo for lo, hi in ranges))
+        if self.axis_motion != "stepped":
+            raise ValueError("pointing_detectors: the spin axis must be held per period (axis_motion = 'stepped')")
+        if out.shape != (nd, n, 3) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ValueError(f"pointing_detectors: out must be a C-contiguous float64 array of shape {(nd, n, 3)}")
+        if pixel_out.shape != (nd, n) or pixel_out.dtype != np.int64:
+            raise ValueError(f"pointing_detectors: pixel_out must be an int64 array of shape {(nd, n)}")
+        if n == 0:
+            return
+        lows = np.array([lo for lo, _ in ranges], dtype=np.int64)
+        periods = self.period_of_sample(lows)
+        if any(not 0 <= lo < hi <= self.period_first_sample(p + 1) for (lo, hi), p in zip(ranges, periods)):
+            raise ValueError("pointing_detectors: each range must be non-empty and inside one period")
+        hb = ducc0.healpix.Healpix_Base(int(pixel_nside), "RING")
+        ab = [self.period_quaternions(periods, d) for d in detectors]
+        pieces, pos = [], 0
+        for i, (lo, hi) in enumerate(ranges):
+            for a0 in range(int(lo), int(hi), _PIECE):
+                pieces.append((i, a0, min(a0 + _PIECE, int(hi)), pos + a0 - int(lo)))
+            pos += int(hi) - int(lo)
+
+        def work(piece):
+            i, lo, hi, at = piece
+            c, sn = self._half_phase_cos_sin(lo, hi)
+            for j, (a, b) in enumerate(ab):
+                seg = out[j, at:at + hi - lo]
+                self._fill(c, sn, a[i], b[i], seg)
+                hb.ang2pix(seg[:, :2], out=pixel_out[j, at:at + hi - lo])
+
+        _run_each(work, pieces, int(nthreads) if nthreads else (os.cpu_count() or 1))

@@ -1,8 +1,9 @@
 """Bin stage: what a chunk adds to the running maps and statistics; the running state itself.
 
 The sums and hits are :func:`gsc_harmonic.maps.binning.bin_streams`' (a ring
-sample counts ``spins_per_period`` times; a repeating time line adds the spins
-of each period before binning), the mean maps :func:`~gsc_harmonic.maps.binning.mean_maps`'.
+sample counts ``spins_per_period`` times, a compact resampled circle's sample the
+repeats of its period; a repeating time line adds the spins, or the repeats, of each
+period before binning), the mean maps :func:`~gsc_harmonic.maps.binning.mean_maps`'.
 A polarized mission (``ChunkPlan.polarized``) also adds the I, Q, U normal equations
 of the chunk, summed over its detectors, through
 :func:`gsc_harmonic.maps.pol_binning.bin_pol_streams` with the same fold and weight, at
@@ -110,13 +111,14 @@ def _pol_sums(plan: ChunkPlan, angles: Sequence[tuple[NDArray[np.int64], NDArray
     """The I, Q, U normal equations (6, npix), (n_reg, 3, npix) of a chunk, summed over its detectors.
 
     ``angles[i]`` = (pixels, psi) and ``streams[i]`` the (folded) streams that detector i bins.
-    One circle per period (ring sets, a repeating time line): all detectors in one
+    One circle per period (ring sets, a repeating time line, compact resampled circles): all detectors in one
     :func:`~gsc_harmonic.maps.pol_binning.bin_pol_streams` call, so the npix-long sums are made
     once per chunk; a time line that does not repeat: one call per detector, added (no copy of
     the long streams).
     """
     n_det = len(angles)
-    groups = [list(range(n_det))] if (plan.rings or plan.fold_spins is not None) else [[i] for i in range(n_det)]
+    one_call = plan.rings or plan.compact or plan.fold_spins is not None
+    groups = [list(range(n_det))] if one_call else [[i] for i in range(n_det)]
     ata = atd = None
     for g in groups:
         cat = (lambda xs: xs[0]) if len(g) == 1 else np.concatenate

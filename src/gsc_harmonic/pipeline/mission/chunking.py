@@ -2,7 +2,13 @@
 
 :class:`ChunkPlan` is derived once from the scan and the ``[mission]`` options;
 every stage (pointing, binning, writing, committing) reads its chunk bounds,
-the TOD layout (ring sets or time line) and the map weights from it.
+the TOD layout (ring sets or time line), the map weights and whether the time
+line's values come from resampled circles from it.  With ``ring_set_reuse``:
+
+* phases that repeat (:attr:`~gsc_harmonic.scan.planck.PlanckScan.phases_repeat`): ring sets;
+* a held (stepped) axis whose phases do not repeat: resampled circles
+  (:mod:`.circle_resampling`), stored as a time line;
+* a continuously moving axis: the brute-force time line (no circle is held).
 """
 from __future__ import annotations
 
@@ -15,20 +21,33 @@ from numpy.typing import NDArray
 
 from ...config import MissionConfig
 from ...scan.planck import Detector, PlanckScan
+from .circle_resampling import CircleSpec, circle_spec, phase_repeat
 
 log = logging.getLogger(__name__)
 
-__all__ = ["ChunkPlan", "mission_npoints"]
+__all__ = ["ChunkPlan", "mission_npoints", "resamples_circles"]
 
 
-def mission_npoints(scan: PlanckScan, ring_set_reuse: bool) -> int:
+def resamples_circles(scan: PlanckScan, ring_set_reuse: bool) -> bool:
+    """Whether a mission's time line comes from resampled circles: reuse on, axis held, phases not repeating."""
+    return bool(ring_set_reuse and scan.axis_motion == "stepped" and not scan.phases_repeat)
+
+
+def mission_npoints(scan: PlanckScan, ring_set_reuse: bool, lmax: int | None = None) -> int:
     """Pointings each region's interpolator evaluates over the whole mission (all detectors).
 
-    With ring-set reuse (and phases that repeat) one circle per period and detector,
-    otherwise every sample: the ``npoints`` hint the engine is built with.
+    With ring-set reuse and phases that repeat, one circle per period and detector; with
+    resampled circles (reuse on, stepped axis, phases not repeating; ``lmax``, the regions'
+    largest, given) one circle of :func:`~.circle_resampling.circle_spec` ``(lmax).n_phase``
+    phases per period and detector; otherwise every sample: the ``npoints`` hint the engine
+    is built with.
     """
-    rings = bool(ring_set_reuse and scan.phases_repeat)
-    per_det = scan.n_periods * int(scan.samples_per_spin) if rings else scan.n_samples
+    if ring_set_reuse and scan.phases_repeat:
+        per_det = scan.n_periods * int(scan.samples_per_spin)
+    elif lmax is not None and resamples_circles(scan, ring_set_reuse):
+        per_det = scan.n_periods * circle_spec(int(lmax)).n_phase
+    else:
+        per_det = scan.n_samples
     return len(scan.detectors) * per_det
 
 
@@ -48,15 +67,24 @@ class ChunkPlan:
         Set with ring sets only.
     fold_spins : int or None
         A time line whose pointing repeats every spin: the maps add the spins of each
-        period before binning one circle (``maps.binning.bin_streams``' ``fold``).
+        period before binning one circle (``maps.binning.bin_streams``' ``fold``); with
+        resampled circles whose phases repeat every ``circles.repeat`` samples, the repeats.
     weight : int
-        Times each binned sample counts (``spins_per_period`` for a ring set, else 1).
+        Times each binned sample counts (``spins_per_period`` for a ring set, the repeats
+        of a period for compact resampled circles, else 1).
     first : ndarray of int64, shape (n_periods + 1,)
         First sample of each period, and the sample count at the end.
     tod_dtype : numpy dtype of the stored TOD.
     polarized : bool
         The bin stage also accumulates the I, Q, U normal equations
         (:mod:`gsc_harmonic.pipeline.polarization`).
+    circles : CircleSpec or None
+        Resampled circles (a time line whose values come from each period's held circle,
+        :mod:`.circle_resampling`), or None.
+    compact : bool
+        Resampled circles whose phases repeat, neither TOD nor pointing written: the stages
+        compute and bin only each period's first repeat (``circles.repeat`` samples), each
+        sample counting ``weight`` times, as a ring set's.
     """
 
     detectors: list[Detector]
@@ -74,25 +102,37 @@ class ChunkPlan:
     first: NDArray[np.int64]
     tod_dtype: type
     polarized: bool = False
+    circles: CircleSpec | None = None
+    compact: bool = False
 
     @classmethod
-    def from_scan(cls, scan: PlanckScan, options: MissionConfig, nside: int, polarized: bool = False) -> "ChunkPlan":
+    def from_scan(cls, scan: PlanckScan, options: MissionConfig, nside: int, polarized: bool = False,
+                  lmax: int | None = None) -> "ChunkPlan":
+        """The plan of a mission; ``lmax`` (the regions' largest) enables resampled circles."""
         rings = bool(options.ring_set_reuse and scan.phases_repeat)
+        circles = (circle_spec(int(lmax), repeat=phase_repeat(scan))
+                   if (lmax is not None and resamples_circles(scan, options.ring_set_reuse)) else None)
         if options.ring_set_reuse and not rings:
-            log.info("ring-set reuse disabled: sample phases do not repeat (axis_motion=%s, %.6g samples per spin, "
-                     "%.6g spins per period)", scan.axis_motion, scan.samples_per_spin_float,
-                     scan.pointing_period / scan.spin_period)
+            log.info("ring sets off: sample phases do not repeat (axis_motion=%s, %.6g samples per spin, %.6g spins "
+                     "per period); %s", scan.axis_motion, scan.samples_per_spin_float,
+                     scan.pointing_period / scan.spin_period,
+                     f"time line from resampled circles of {circles.n_phase} phases" if circles is not None
+                     else "brute-force time line")
         n_periods, cp = scan.n_periods, int(options.chunk_periods)
         nspp = scan.spins_per_period if rings else None
+        repeats = None if circles is None or circles.repeat is None else int(scan.samples_per_period) // circles.repeat
+        compact = repeats is not None and not (options.write_tod or options.write_pointing)
+        if not rings and scan.phases_repeat:  # PlanckScan.pointing copies each period's circle to its spins
+            fold = int(scan.spins_per_period)
+        else:  # chunks hold whole periods, so whole repeats
+            fold = repeats if (repeats is not None and not compact) else None
         return cls(detectors=list(scan.detectors), nside=int(nside), npix=hp.nside2npix(int(nside)), rings=rings,
                    n_periods=n_periods, chunk_periods=cp, n_chunks=-(-n_periods // cp), n_samples=scan.n_samples,
                    samples_per_spin=scan.samples_per_spin if rings else None, spins_per_period=nspp,
-                   # PlanckScan.pointing copies each period's circle to its spins; chunks hold whole periods
-                   fold_spins=int(scan.spins_per_period) if (not rings and scan.phases_repeat) else None,
-                   weight=int(nspp) if rings else 1,
+                   fold_spins=fold, weight=int(nspp) if rings else (repeats if compact else 1),
                    first=scan.period_first_sample(np.arange(n_periods + 1)),
                    tod_dtype=np.float64 if options.tod_precision == "float64" else np.float32,
-                   polarized=bool(polarized))
+                   polarized=bool(polarized), circles=circles, compact=compact)
 
     @property
     def layout(self) -> str:
@@ -124,12 +164,21 @@ class ChunkPlan:
         return int(self.first[p0]), int(self.first[p1])
 
     def per_detector(self, c: int) -> int:
-        """Computed samples per detector of chunk c (one circle per period with ring sets)."""
+        """Computed samples per detector of chunk c (one circle per period with ring sets, one repeat if compact)."""
         p0, p1 = self.periods(c)
         if self.rings:
             return (p1 - p0) * int(self.samples_per_spin)
+        if self.compact:
+            return (p1 - p0) * int(self.circles.repeat)
         k0, k1 = self.samples(c)
         return k1 - k0
+
+    def interpolated(self, c: int) -> int:
+        """Pointings (all detectors) the interpolators evaluate for chunk c."""
+        if self.circles is not None:
+            p0, p1 = self.periods(c)
+            return self.n_det * (p1 - p0) * self.circles.n_phase
+        return self.n_det * self.per_detector(c)
 
     def fold(self, c: int) -> tuple[int, int, int] | None:
         """``bin_streams``' ``fold`` of chunk c: (periods, spins, samples per spin), or None."""

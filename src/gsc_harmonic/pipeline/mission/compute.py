@@ -13,7 +13,7 @@ from ...config import MissionConfig
 from ...convolve.harmonic import HarmonicEngine
 from .binning import bin_chunk
 from .chunking import ChunkPlan
-from .interpolate import interpolate_chunk
+from .interpolate import interpolate_chunk, interpolate_circles
 from .pointing import ChunkPointing
 
 __all__ = ["Chunk", "ChunkComputer"]
@@ -68,12 +68,13 @@ class ChunkComputer:
     def chunk(self, c: int, ptg: NDArray[np.float64], pix: NDArray[np.int64]) -> Chunk:
         """Interpolate and bin chunk c at its pointing ``ptg`` and pixels ``pix``."""
         t1 = time.perf_counter()
-        sig = interpolate_chunk(self.engine, ptg, self.plan.n_det)
+        sig = (interpolate_chunk(self.engine, ptg, self.plan.n_det) if self.plan.circles is None else
+               interpolate_circles(self.engine, self.pointing.scan, self.plan, c, self.pointing.nthreads))
         t2 = time.perf_counter()
         inc = bin_chunk(self.plan, c, pix, sig, self.regions, self.workers, psi=ptg[:, 2])
         t3 = time.perf_counter()
         keep = self.options.write_pointing
-        return Chunk(inc.sums, inc.hits, inc.stats, computed=int(ptg.shape[0]),
+        return Chunk(inc.sums, inc.hits, inc.stats, computed=self.plan.interpolated(c),
                      sig=sig if self.options.write_tod else None, ptg=ptg if keep else None,
                      pix=pix if keep else None, times=(0.0, t2 - t1, t3 - t2), pol_ata=inc.pol_ata,
                      pol_atd=inc.pol_atd)

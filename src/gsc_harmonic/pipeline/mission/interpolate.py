@@ -1,12 +1,21 @@
-"""Interpolate stage: each region's signal (K) at a chunk's pointings, per detector."""
+"""Interpolate stage: each region's signal (K) at a chunk's pointings, per detector.
+
+With ring sets or a time line every pointing of the chunk is interpolated
+(:func:`interpolate_chunk`); with resampled circles each period's held circle is
+interpolated at ``n_phase`` uniform phases and resampled along the time line
+(:func:`interpolate_circles`, :mod:`.circle_resampling`).
+"""
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ...convolve.harmonic import HarmonicEngine
+from ...scan.planck import PlanckScan
+from .chunking import ChunkPlan
+from .circle_resampling import circle_pointing, resample_circles
 
-__all__ = ["interpolate_chunk"]
+__all__ = ["interpolate_chunk", "interpolate_circles"]
 
 
 def interpolate_chunk(engine: HarmonicEngine, ptg: NDArray[np.float64], n_det: int) -> list[dict[str, NDArray]]:
@@ -18,3 +27,42 @@ def interpolate_chunk(engine: HarmonicEngine, ptg: NDArray[np.float64], n_det: i
     """
     m = ptg.shape[0] // n_det
     return [engine.convolve_pointing(ptg[i * m:(i + 1) * m], check=False) for i in range(n_det)]
+
+
+def interpolate_circles(engine: HarmonicEngine, scan: PlanckScan, plan: ChunkPlan, c: int,
+                        nthreads: int = 1) -> list[dict[str, NDArray]]:
+    """Per detector, region name -> G_r (K) on chunk c's time line, from resampled circles.
+
+    The held circle of every period and detector of the chunk at ``plan.circles.n_phase``
+    phases goes through the engine in one ``interpol`` call per region; each period's circles
+    (all detectors and regions) are then resampled at its samples' spin phases
+    (:meth:`~gsc_harmonic.scan.planck.PlanckScan.spin_phase`), each region at its own band
+    limit (``HarmonicSettings.lmax``).  When the phases repeat every ``plan.circles.repeat``
+    samples, only each period's first repeat is resampled, then copied to the others (or kept
+    alone if ``plan.compact``).
+    Accuracy: :mod:`.circle_resampling`.
+    """
+    spec = plan.circles
+    if spec is None:
+        raise ValueError("interpolate_circles: the plan does not resample circles (ChunkPlan.circles is None)")
+    p0, p1 = plan.periods(c)
+    n_per, n = p1 - p0, spec.n_phase
+    ptg = np.concatenate([circle_pointing(scan, np.arange(p0, p1), d, n).reshape(-1, 3) for d in plan.detectors])
+    fine = engine.convolve_pointing(ptg, check=False)
+    regions = [r.name for r in engine.regions]
+    # functions in region-major order: the detectors of one region pair up in one complex transform
+    circles = np.stack([fine[r].reshape(plan.n_det, n_per, n) for r in regions])  # (n_reg, n_det, n_per, n)
+    lmax = np.repeat([int(s.lmax) for s in engine.settings], plan.n_det)
+    out = [{r: np.empty(plan.per_detector(c)) for r in regions} for _ in range(plan.n_det)]
+    at = 0
+    for i, p in enumerate(range(p0, p1)):
+        lo, hi = int(plan.first[p]), int(plan.first[p + 1])
+        m = hi - lo if spec.repeat is None else spec.repeat  # the phases repeat every m samples
+        size = m if plan.compact else hi - lo  # compact: only the first repeat is kept
+        vals = resample_circles(circles[:, :, i].reshape(-1, n), lmax, scan.spin_phase(np.arange(lo, lo + m)),
+                                epsilon=spec.epsilon, nthreads=nthreads)
+        for j, r in enumerate(regions):
+            for d in range(plan.n_det):
+                out[d][r][at:at + size].reshape(-1, m)[...] = vals[j * plan.n_det + d]
+        at += size
+    return out

@@ -104,6 +104,8 @@ def _root_attrs(plan: ChunkPlan, scan: PlanckScan, engine: HarmonicEngine, optio
             "regions": [r.name for r in engine.regions], "pattern_integral": float(engine.norm),
             "tod_precision": options.tod_precision, "write_tod": bool(options.write_tod),
             "write_pointing": bool(options.write_pointing)}
+    if plan.circles is not None:  # a time line from resampled circles (docs/file_formats.md)
+        root["circle_resampling"] = plan.circles.attr()
     if plan.polarized:  # an intensity-only file keeps the attributes it always had
         root.update(polarized=True, pol_rcond_threshold=POL_RCOND_THRESHOLD, pol_convention="COSMO")
     root.update(attrs or {})

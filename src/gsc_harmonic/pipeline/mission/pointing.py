@@ -33,7 +33,9 @@ class ChunkPointing:
     """Pointings (n_det * m, 3) and pixels (n_det * m,) of chunk c, detector after detector.
 
     With ring sets, one circle per period (``PlanckScan.ring_pointing``); otherwise the
-    time line (``PlanckScan.pointing``), written into one of two reused buffers: a
+    time line (``PlanckScan.pointing``; with resampled circles
+    ``PlanckScan.pointing_detectors``, the same bits for all detectors at once: the
+    pixels and psi of every sample), written into one of two reused buffers: a
     caller's i-th chunk uses ``slot = i % 2``, so a prefetched chunk never overwrites
     the one being processed, and no chunk pays the page faults of a fresh array.
     """
@@ -51,12 +53,39 @@ class ChunkPointing:
             ptg = np.concatenate([scan.ring_pointing(np.arange(p0, p1), d).reshape(-1, 3) for d in plan.detectors])
             return ptg, pixel_of_pointing_fast(ptg, plan.nside, self.nthreads)
         k0, k1 = plan.samples(c)
-        n = plan.n_det * (k1 - k0)
+        n = plan.n_det * plan.per_detector(c)
         if slot not in self._buffers:
             longest = plan.longest_chunk
             self._buffers[slot] = (np.empty((longest, 3)), np.empty(longest, dtype=np.int64))
         ptg, pix = self._buffers[slot][0][:n], self._buffers[slot][1][:n]
+        if plan.circles is not None:
+            self._circles(c, ptg.reshape(plan.n_det, -1, 3), pix.reshape(plan.n_det, -1))
+            return ptg, pix
         for i, d in enumerate(plan.detectors):
             sl = slice(i * (k1 - k0), (i + 1) * (k1 - k0))
             scan.pointing(k0, k1, d, nthreads=self.nthreads, out=ptg[sl], pixel_nside=plan.nside, pixel_out=pix[sl])
         return ptg, pix
+
+    def _circles(self, c: int, ptg: NDArray[np.float64], pix: NDArray[np.int64]) -> None:
+        """Resampled circles: every detector's pointing and pixels (n_det, m, 3), (n_det, m) of chunk c.
+
+        The time line (``PlanckScan.pointing_detectors``); when the phases repeat every ``repeat``
+        samples, each period's first repeat, copied to the others unless the plan is compact.
+        """
+        plan, scan = self.plan, self.scan
+        p0, p1 = plan.periods(c)
+        lows, highs = plan.first[p0:p1], plan.first[p0 + 1:p1 + 1]
+        m = plan.circles.repeat
+        if m is None or plan.compact:
+            ends = highs if m is None else lows + m
+            scan.pointing_detectors(list(zip(lows, ends)), plan.detectors, out=ptg, pixel_nside=plan.nside,
+                                    pixel_out=pix, nthreads=self.nthreads)
+            return
+        k0, n_rep = int(lows[0]), (p1 - p0) * m
+        ring, ring_pix = np.empty((plan.n_det, n_rep, 3)), np.empty((plan.n_det, n_rep), dtype=np.int64)
+        scan.pointing_detectors(list(zip(lows, lows + m)), plan.detectors, out=ring, pixel_nside=plan.nside,
+                                pixel_out=ring_pix, nthreads=self.nthreads)
+        for i, (lo, hi) in enumerate(zip(lows - k0, highs - k0)):  # copy each period's repeat to the others
+            for r in range(int(lo), int(hi), m):
+                ptg[:, r:r + m] = ring[:, i * m:(i + 1) * m]
+                pix[:, r:r + m] = ring_pix[:, i * m:(i + 1) * m]

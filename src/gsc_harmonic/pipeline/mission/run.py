@@ -117,8 +117,10 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
         if not resume and final.exists() and rank == 0:
             final.unlink()
         t0 = time.perf_counter()
-        engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), norm=norm,
-                                npoints=mission_npoints(scan, cfg.mission.ring_set_reuse))
+        settings = harmonic_settings(cfg)
+        engine = HarmonicEngine(sky, regions, settings, norm=norm,
+                                npoints=mission_npoints(scan, cfg.mission.ring_set_reuse,
+                                                        lmax=max(s.lmax for s in settings)))
         timings["engine_setup_s"] = time.perf_counter() - t0
         timings.update({f"harmonic/{k}": v for k, v in engine.timings.items()})
         try:

@@ -1,0 +1,215 @@
+"""Resampled circles: each held circle interpolated once on a fine phase grid, then read at the time line's phases.
+
+While the spin axis is held (``axis_motion = "stepped"``) a detector's beam frame in pointing
+period p depends on the spin phase omega alone: R(omega) = R_s(-omega) R_0 (docs/conventions.md,
+"Fast pointing").  Each region's signal over the whole period is therefore one periodic
+function of the phase, G_r(t) = g_r(omega(t)), whatever the sample phases are.
+
+**Band limit.**  G_r = sum_lmk s_lm b_lk D^l_mk(R) with the sky truncated at the region's lmax
+(``HarmonicSettings.lmax``) and the beam at its kmax.  In a frame whose z axis is the spin axis,
+D^l(R_s(-omega) R_0) = D^l(R_z(-omega)) D^l(R_0'), and D^l_mm'(R_z(-omega)) = delta_mm' e^{i m omega}
+with |m| <= l <= lmax: g_r has Fourier modes |m| <= lmax_r only (kmax does not enter).  N >= 2 lmax + 1
+uniform phases therefore determine g_r exactly, and no oversampling is needed: the samples go to
+Fourier coefficients by one FFT (|m| <= lmax kept), and the coefficients to the time line's phases by a
+type-2 non-uniform FFT (``ducc0.nufft``), which is exact band-limited (trigonometric) interpolation to
+its accuracy epsilon.  N = ``ducc0.fft.good_size(2 lmax + 1)`` for the largest lmax of the regions
+(768 for lmax = 383); one N serves every region, each keeping its own |m| <= lmax_r.
+
+**Error** against the brute-force time line (every sample interpolated by the engine):
+
+* ``ducc0.nufft`` at epsilon = :data:`CIRCLE_EPSILON` = 1e-6 errs by <= ~epsilon sum_m |c_m| <=
+  epsilon sqrt(2 lmax + 1) max |g| (Cauchy-Schwarz and Parseval): <= 2.8e-5 of the circle's peak for
+  lmax = 383 (measured: ~5e-8 of the peak on random coefficients);
+* the engine's own interpolation error (its ``epsilon``) at the N phases is carried along by the
+  truncated Fourier series, whose Lebesgue constant is ~(4 / pi^2) ln lmax + 1 ~ 3-4: the resampled
+  circle errs by a few times the engine's error where the brute force errs by one.
+
+With the engine's default epsilon = 1e-5 both stay below the stated target, |resampled - brute force|
+<= 1e-4 of the region's peak |G| over the mission, checked by ``tests/test_circle_resampling.py`` for
+every region, intensity and polarized.  Pixels and psi do not come from the circles: they are
+computed sample by sample with the brute force's own arithmetic
+(:meth:`~gsc_harmonic.scan.planck.PlanckScan.pointing_detectors`), so the hits equal the brute
+force's.  A continuously moving axis has no held circle: it stays brute force.
+
+**Phases that repeat after several spins.**  When q f_s T_spin is a whole number m for some q >= 1
+and m divides the period's whole number of samples (:func:`phase_repeat`; at 32.51 Hz, 1950.6
+samples per spin, q = 5, m = 9753, twelve times per hour), every period is its first m samples
+repeated: their pointing, pixels and resampled values are computed once, then copied to the other
+repeats (the maps add the repeats before binning, ``ChunkPlan.fold``) or, with neither TOD nor
+pointing written, binned once with the repeats' weight, as a ring set (``ChunkPlan.compact``).
+The copies differ from the brute force's own sample-by-sample pointing only by the rounding of its
+phase 2 pi mod(k / (f_s T_spin), 1), ~1e-16 k / (f_s T_spin) rad.
+"""
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import ducc0
+import numpy as np
+from numpy.typing import NDArray
+
+from ...scan.planck import Detector, PlanckScan
+from ...scan.quaternions import quaternion_to_pointing
+
+__all__ = ["CIRCLE_EPSILON", "CircleSpec", "circle_spec", "phase_repeat", "circle_pointing", "circle_coefficients",
+           "resample_circles"]
+
+#: accuracy asked of ``ducc0.nufft.u2nu`` (module docstring: <= 2.8e-5 of the peak at lmax = 383)
+CIRCLE_EPSILON = 1e-6
+
+
+@dataclass(frozen=True)
+class CircleSpec:
+    """How the held circles are sampled and resampled (the root attribute ``circle_resampling``).
+
+    Attributes
+    ----------
+    n_phase : int
+        Uniform phases per circle, N >= 2 lmax + 1.
+    lmax : int
+        Largest band limit of the regions (the circles' Fourier modes |m| <= lmax).
+    epsilon : float
+        ``ducc0.nufft`` accuracy.
+    repeat : int or None
+        Samples m after which the phases repeat within every period (:func:`phase_repeat`), or None.
+    """
+
+    n_phase: int
+    lmax: int
+    epsilon: float = CIRCLE_EPSILON
+    repeat: int | None = None
+
+    def __post_init__(self) -> None:
+        if int(self.lmax) != self.lmax or self.lmax < 0:
+            raise ValueError(f"CircleSpec.lmax = {self.lmax!r}: must be an integer >= 0")
+        if int(self.n_phase) != self.n_phase or self.n_phase < 2 * self.lmax + 1:
+            raise ValueError(f"CircleSpec.n_phase = {self.n_phase!r}: must be an integer >= 2 lmax + 1 = "
+                             f"{2 * self.lmax + 1}")
+        if not (2e-13 < self.epsilon <= 1e-1):
+            raise ValueError(f"CircleSpec.epsilon = {self.epsilon!r}: must be in (2e-13, 0.1]")
+        if self.repeat is not None and (int(self.repeat) != self.repeat or self.repeat < 1):
+            raise ValueError(f"CircleSpec.repeat = {self.repeat!r}: must be None or an integer >= 1")
+
+    def attr(self) -> str:
+        """JSON text of the root attribute ``circle_resampling`` (docs/file_formats.md)."""
+        return json.dumps({"n_phase": int(self.n_phase), "lmax": int(self.lmax), "epsilon": float(self.epsilon),
+                           "method": "ducc0.nufft.u2nu", "repeat_samples": self.repeat}, sort_keys=True)
+
+
+def phase_repeat(scan: PlanckScan) -> int | None:
+    """Samples m after which the sample phases repeat within every pointing period, or None.
+
+    Stepped axis, phases that do not repeat every spin, whole samples per period n_p, and the
+    smallest q >= 1 with m = q f_s T_spin a whole number (to 1e-9) dividing n_p at least twice:
+    9753 (q = 5) at 32.51 Hz and 1 h periods.
+    """
+    n_p = scan.samples_per_period
+    if scan.axis_motion != "stepped" or scan.phases_repeat or n_p is None:
+        return None
+    nu = scan.samples_per_spin_float
+    for q in range(1, int(n_p // nu) + 1):
+        m = round(q * nu)
+        if abs(q * nu - m) <= 1e-9 * q * nu:  # the first whole m; its multiples divide n_p only if m does
+            return int(m) if (n_p % m == 0 and n_p // m >= 2) else None
+    return None
+
+
+def circle_spec(lmax: int, epsilon: float = CIRCLE_EPSILON, repeat: int | None = None) -> CircleSpec:
+    """The :class:`CircleSpec` of regions whose largest band limit is ``lmax``: N = good_size(2 lmax + 1)."""
+    return CircleSpec(n_phase=int(ducc0.fft.good_size(2 * int(lmax) + 1)), lmax=int(lmax), epsilon=float(epsilon),
+                      repeat=repeat)
+
+
+def circle_pointing(scan: PlanckScan, periods: Sequence[int] | NDArray, detector: Detector,
+                    n_phase: int) -> NDArray[np.float64]:
+    """ducc0 pointing of each period's held circle at ``n_phase`` uniform phases, (n_periods, n_phase, 3).
+
+    Point j is at omega_j = 2 pi j / n_phase (radians): q = cos(omega/2) A + sin(omega/2) B with
+    the period's (A, B) (:meth:`~gsc_harmonic.scan.planck.PlanckScan.period_quaternions`), the
+    quaternion form of every sample's pointing.  Stepped axis only.
+    """
+    if scan.axis_motion != "stepped":
+        raise ValueError("circle_pointing: the spin axis must be held per period (axis_motion = 'stepped')")
+    periods = np.atleast_1d(np.asarray(periods, dtype=np.int64))
+    n = int(n_phase)
+    half = (np.pi / n) * np.arange(n)  # omega_j / 2
+    c, s = np.cos(half), np.sin(half)
+    a, b = scan.period_quaternions(periods, detector)
+    out = np.empty((len(periods), n, 3), dtype=np.float64)
+    for i in range(len(periods)):
+        quaternion_to_pointing(*(c * a[i, j] + s * b[i, j] for j in range(4)), out=out[i])
+    return out
+
+
+def circle_coefficients(circles: NDArray, lmax: Sequence[int], nthreads: int = 1) -> NDArray[np.complex128]:
+    """Fourier coefficients c_m, |m| <= max(lmax), of circles sampled at N uniform phases.
+
+    ``circles`` (F, N) real or complex, sample j at omega = 2 pi j / N; row f keeps |m| <= lmax[f]
+    (its band limit) and has zeros beyond.  Returns (F, 2 L + 1), L = max(lmax), in FFT order
+    (m = 0 ... L, then -L ... -1), so that g(omega) = sum_m c_m e^{i m omega}.
+    """
+    circles = np.asarray(circles)
+    n = circles.shape[-1]
+    lm = np.asarray(lmax, dtype=np.int64)
+    top = int(lm.max())
+    if 2 * top + 1 > n:
+        raise ValueError(f"circle_coefficients: {n} phases cannot hold |m| <= {top} (need >= {2 * top + 1})")
+    spec = ducc0.fft.c2c(circles.astype(np.complex128, copy=False), axes=(circles.ndim - 1,), forward=True,
+                         inorm=2, nthreads=int(nthreads))
+    grid = np.zeros(circles.shape[:-1] + (2 * top + 1,), dtype=np.complex128)
+    for f, L in enumerate(lm):
+        grid[f, :L + 1] = spec[f, :L + 1]
+        if L:
+            grid[f, 2 * top + 1 - L:] = spec[f, n - L:]
+    return grid
+
+
+def resample_circles(circles: NDArray[np.float64], lmax: Sequence[int], phases: NDArray[np.float64], *,
+                     epsilon: float = CIRCLE_EPSILON, nthreads: int = 1,
+                     out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """Band-limited values of real circles at arbitrary phases: (F, n).
+
+    Parameters
+    ----------
+    circles : ndarray, shape (F, N)
+        F real periodic functions sampled at omega_j = 2 pi j / N (e.g. a period's G_r per
+        detector and region), each band-limited at ``lmax[f]`` (N >= 2 max(lmax) + 1).
+    lmax : sequence of int, length F
+        Band limits.
+    phases : ndarray, shape (n,)
+        Where to evaluate them, radians (any real values; periodic in 2 pi).
+    epsilon : float
+        ``ducc0.nufft.u2nu`` accuracy.
+    nthreads : int
+        Threads of the FFTs.
+    out : ndarray, shape (F, n), optional
+        Filled and returned.
+
+    Two real functions travel as one complex one (g1 + i g2: its coefficients are c1 + i c2, and
+    the transform of each is real), so F functions cost ceil(F / 2) transforms, one
+    ``ducc0.nufft`` plan for all of them.
+    """
+    circles = np.asarray(circles, dtype=np.float64)
+    nf = circles.shape[0]
+    lm = np.asarray(lmax, dtype=np.int64)
+    if lm.shape != (nf,):
+        raise ValueError(f"resample_circles: {nf} circles but {lm.size} band limits")
+    npair = -(-nf // 2)
+    packed = np.zeros((npair, circles.shape[1]), dtype=np.complex128)
+    packed.real = circles[0::2]
+    packed.imag[:nf // 2] = circles[1::2]
+    pair_l = np.maximum(lm[0::2], np.append(lm[1::2], 0)[:npair])
+    grid = circle_coefficients(packed, pair_l, nthreads)
+    phases = np.ascontiguousarray(phases, dtype=np.float64)
+    if out is None:
+        out = np.empty((nf, phases.size), dtype=np.float64)
+    if phases.size == 0:
+        return out
+    plan = ducc0.nufft.plan(nu2u=False, coord=phases[:, None], grid_shape=(grid.shape[1],), epsilon=float(epsilon),
+                            nthreads=int(nthreads), fft_order=True)
+    vals = plan.u2nu(grid=grid, forward=False)  # e^{+i m omega}
+    out[0::2] = vals.real
+    out[1::2] = vals.imag[:nf // 2]
+    return out
