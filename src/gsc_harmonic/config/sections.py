@@ -19,7 +19,7 @@ from .choices import (COMPRESSIONS, COORDS, COPOL_AXES, DEFAULT_REGION_NAMES, EN
 from .scan_section import ScanConfig
 
 __all__ = ["BeamConfig", "SkyConfig", "RegionEngineConfig", "EngineConfig", "OutputConfig", "MissionConfig",
-           "RunConfig"]
+           "RunConfig", "GALAXY_FWHM_ARCMIN", "GALAXY_MAX_NSIDE", "galaxy_min_nside"]
 
 
 @dataclass(frozen=True)
@@ -156,6 +156,35 @@ class BeamConfig:
         return [(n, bounds[i], bounds[i + 1]) for i, n in enumerate(self.region_names)]
 
 
+#: ``sky.fwhm_arcmin``: smallest, and default (the paper's 1.2 deg, the calibrated sky), arcmin
+GALAXY_FWHM_ARCMIN: tuple[float, float] = (10.0, 72.0)
+#: largest ``sky.nside`` of galaxy30 / galaxy30_pol (model grid 2048: ~2.5 GiB and minutes to build)
+GALAXY_MAX_NSIDE = 1024
+
+
+def galaxy_min_nside(fwhm_arcmin: float) -> int:
+    """Smallest nside whose band limit resolves a ``fwhm_arcmin`` smoothing as the default sky does.
+
+    The Gaussian ``b_l = exp(-l (l + 1) sigma^2 / 2)`` at ``L = 3 nside - 1`` must be at most
+    the default sky's (72 arcmin at nside 128: 2.98e-3), i.e. ``L (L + 1) FWHM^2 >= 383 x 384 x 72^2``.
+
+    Parameters
+    ----------
+    fwhm_arcmin : float
+        FWHM of the smoothing, arcmin, > 0.
+
+    Returns
+    -------
+    int
+        A power of two: 128 for 72 arcmin, 256 for 36, 512 for 18, 1024 for 10.
+    """
+    need = 383 * 384 * (GALAXY_FWHM_ARCMIN[1] / float(fwhm_arcmin)) ** 2
+    nside = 1
+    while (3 * nside - 1) * 3 * nside < need:
+        nside *= 2
+    return nside
+
+
 @dataclass(frozen=True)
 class SkyConfig:
     """Sky the radiometer observes (antenna temperature, K_RJ).
@@ -194,6 +223,15 @@ class SkyConfig:
         field's mean of its valid pixels) or ``"zero"`` (0 K); filled pixels
         are counted in the log.  A FITS-only option: an error for a built-in
         sky.
+    fwhm_arcmin : float
+        Gaussian smoothing (FWHM, arcmin) of ``galaxy30`` / ``galaxy30_pol``, in
+        [10, 72]; default 72 (1.2 deg, the paper's Galaxy; the default sky is
+        unchanged).  Below 72 the band limit must resolve it as the default sky
+        does, ``(3 nside - 1) 3 nside FWHM^2 >= 383 x 384 x 72^2`` (about
+        ``nside >= 128 x 72 / FWHM``: 10 arcmin needs nside 1024); the small-scale
+        power law continues to ``3 nside - 1`` (:mod:`gsc_harmonic.sky.galaxy`,
+        "Resolution").  Those two skies take ``sky.nside <= 1024``; an error for
+        another sky unless 72.
     """
 
     _section: ClassVar[str] = "sky"
@@ -205,9 +243,11 @@ class SkyConfig:
     pol_convention: str = "COSMO"
     cmb_r: float = 0.0
     fill: str = "none"
+    fwhm_arcmin: float = GALAXY_FWHM_ARCMIN[1]
 
     def __post_init__(self) -> None:
         s = self._section
+        _set(self, "fwhm_arcmin", _as_float(f"{s}.fwhm_arcmin", self.fwhm_arcmin))
         _set(self, "source", _as_str(f"{s}.source", self.source))
         _set(self, "fill", _as_str(f"{s}.fill", self.fill).lower())
         _set(self, "coord", _as_str(f"{s}.coord", self.coord).upper())
@@ -240,6 +280,25 @@ class SkyConfig:
         if self.fill != "none" and self.source in SKY_SOURCES:
             raise ConfigError(f"applies to a FITS sky's NaN/inf/UNSEEN pixels only; the built-in sky {self.source!r} "
                               "has none", key=f"{s}.fill", value=self.fill)
+        self._check_galaxy_resolution()
+
+    def _check_galaxy_resolution(self) -> None:
+        """``sky.fwhm_arcmin`` in range and resolved by ``sky.nside`` (galaxy skies only); their nside cap."""
+        s, lo, default = self._section, *GALAXY_FWHM_ARCMIN
+        if self.source not in ("galaxy30", "galaxy30_pol"):
+            if self.fwhm_arcmin != default:
+                raise ConfigError(f"sets the smoothing of sky.source = \"galaxy30\" or \"galaxy30_pol\" only, but "
+                                  f"sky.source = {self.source!r}", key=f"{s}.fwhm_arcmin", value=self.fwhm_arcmin)
+            return
+        _check_range(f"{s}.fwhm_arcmin", self.fwhm_arcmin, lo, default)
+        if self.nside > GALAXY_MAX_NSIDE:
+            raise ConfigError(f"sky.source = {self.source!r} takes nside <= {GALAXY_MAX_NSIDE} (its model grid is "
+                              "2 nside; a finer sky: a FITS map)", key=f"{s}.nside", value=self.nside)
+        need = galaxy_min_nside(self.fwhm_arcmin)
+        if self.fwhm_arcmin < default and self.nside < need:
+            raise ConfigError(f"sky.fwhm_arcmin = {self.fwhm_arcmin:g} needs sky.nside >= {need}: the band limit "
+                              f"3 nside - 1 must resolve the smoothing as the default sky does (72 arcmin at nside "
+                              "128)", key=f"{s}.nside", value=self.nside)
 
     @property
     def is_file(self) -> bool:
@@ -371,7 +430,9 @@ class OutputConfig:
         Output directory (``""`` = none set; the CLI's ``--out`` overrides).
         Relative to the working directory of the run.
     overwrite : bool
-        Allow writing into an existing non-empty directory.
+        Replace a previous run in an existing non-empty directory: its files
+        are removed first, and a directory holding other files is refused
+        (docs/file_formats.md, "Run directory").
     figures : bool
         Write the PNG figures.
     """

@@ -92,8 +92,9 @@ def run_identity(cfg: RunConfig, **extra: Any) -> dict[str, Any]:
 
     ``inputs`` maps each configuration key naming a file (``sky.source`` for a FITS sky,
     ``beam.<region>`` for a GRASP file) to the file's sha256; a built-in sky is fully
-    given by ``[sky]`` (source, nside, seed, cmb_r).  ``extra`` adds top-level entries
-    (a mission's resolved thread count).  The result is plain JSON (as read back).
+    given by its ``[sky]`` keys (source, nside, seed, fwhm_arcmin, cmb_r ...), which are
+    part of the configuration.  ``extra`` adds top-level entries (a mission's resolved
+    thread count).  The result is plain JSON (as read back).
 
     Raises
     ------

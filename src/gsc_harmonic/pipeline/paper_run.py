@@ -19,7 +19,7 @@ from ..beams.analytic import EllipticalGaussianPattern, GaussianPattern, Schemat
 from ..beams.base import Pattern
 from ..beams.gridded import pattern_from_grasp
 from ..beams.reference_files import read_reference_patterns, write_reference_grasp
-from ..beams.regions import Region, region_integral, split_regions
+from ..beams.regions import Region, region_integral, region_integrals, split_regions
 from ..config import BeamConfig, RunConfig, SkyConfig
 from ..conventions import frames_to_euler
 from ..convolve.direct import convolve_direct
@@ -31,7 +31,7 @@ from ..scan.from_config import scan_from_config
 from ..models.cmb import cmb_sky_tqu
 from ..sky import galaxy, galaxy_pol, schematic
 from ..sky.base import Sky
-from ..sky.fits import read_fits_sky
+from ..sky.fits import check_fits_sky_file, read_fits_sky
 from .polarization import PolMaps, detector_frames, detector_pointing, is_polarized
 from .summary import run_summary, stream_summary
 
@@ -82,10 +82,16 @@ def build_patterns(beam: BeamConfig, pattern_dir: str | Path | None = None) -> l
 
 
 def build_regions(beam: BeamConfig, pattern_dir: str | Path | None = None) -> list[Region]:
-    """Regions of the ``[beam]`` section (edges, names, apodisation), each with its pattern."""
+    """Regions of the ``[beam]`` section (edges, names, apodisation), each with its pattern.
+
+    Degenerate patterns (a zero whole pattern, a file with no power in its region) are
+    refused here (:func:`gsc_harmonic.beams.regions.region_integrals`; the integrals are kept).
+    """
     patterns = build_patterns(beam, pattern_dir)
-    return split_regions(patterns, edges=np.radians(beam.edges_deg), names=beam.region_names,
-                         apodise=np.radians(beam.apodise_deg))
+    regions = split_regions(patterns, edges=np.radians(beam.edges_deg), names=beam.region_names,
+                            apodise=np.radians(beam.apodise_deg))
+    region_integrals(regions)
+    return regions
 
 
 def build_sky(sky: SkyConfig) -> Sky:
@@ -94,12 +100,14 @@ def build_sky(sky: SkyConfig) -> Sky:
     A FITS source is read as T, Q, U when its second and third fields are named as Stokes
     Q and U (:func:`gsc_harmonic.io.maps_fits.fits_has_qu_columns`; healpy's, Planck's and
     this package's polarized ``maps.fits`` names), in ``sky.pol_convention`` unless its
-    header says (``POLCCONV``); otherwise its first field is read as T.
+    header says (``POLCCONV``); otherwise its first field is read as T.  Its NaN, inf and
+    ``UNSEEN`` pixels are refused or filled as ``sky.fill`` says; anything but a regular
+    file holding a HEALPix table is refused before it is opened (a FIFO would block).
     """
-    if sky.source == "galaxy30":
-        return galaxy.galaxy30(nside=sky.nside, seed=sky.seed)
+    if sky.source == "galaxy30":  # 72.0 / 60.0 == 1.2 (the same double): the default sky keeps its bits
+        return galaxy.galaxy30(nside=sky.nside, seed=sky.seed, fwhm_deg=sky.fwhm_arcmin / 60.0)
     if sky.source == "galaxy30_pol":  # galaxy30's T (the same bits) with Q, U
-        return galaxy_pol.galaxy30_pol(nside=sky.nside, seed=sky.seed)
+        return galaxy_pol.galaxy30_pol(nside=sky.nside, seed=sky.seed, fwhm_deg=sky.fwhm_arcmin / 60.0)
     if sky.source == "cmb_pol":
         return cmb_sky_tqu(nside=sky.nside, seed=sky.seed, r=sky.cmb_r)
     if sky.source == "spot_ngp":
@@ -109,8 +117,9 @@ def build_sky(sky: SkyConfig) -> Sky:
     if sky.source == "slab_galactic":
         return schematic.slab_galactic(sky.nside)
     # the header's COORDSYS (and POLCCONV) win; T, Q, U when the table's fields 1, 2 are named Q, U
+    check_fits_sky_file(sky.source)  # from stat and headers, before fits_has_qu_columns opens it
     return read_fits_sky(sky.source, default_coord=sky.coord, pol=fits_has_qu_columns(sky.source),
-                         default_pol_convention=sky.pol_convention)
+                         default_pol_convention=sky.pol_convention, fill=None if sky.fill == "none" else sky.fill)
 
 
 def harmonic_settings(cfg: RunConfig) -> list[HarmonicSettings]:
@@ -364,7 +373,8 @@ def summary(products: Products) -> dict:
     head = {"engine": products.engine, "nside": products.nside, "n_samples": int(products.pixel.size) * len(sig)}
     if len(sig) > 1:
         head["detectors"] = list(sig)
-    tail = {"pattern_integral": products.norm, "timings_s": products.timings}
+    tail = {"pattern_integral": products.norm, "mpi_ranks": int(products.timings.get("mpi_ranks", 1)),
+            "timings_s": products.timings}
     if gsc is not None:
         tail["gsc"] = {"regions": gsc_names, "stream_max_K": float(np.max(gsc)), "stream_min_K": float(np.min(gsc))}
     return run_summary(head, streams, products.maps, products.hits, products.nside, products.fractions, tail,

@@ -70,6 +70,8 @@ from .cost import predict_memory
 __all__ = [
     "BYTES",
     "FITS_BYTES_PER_PIXEL",
+    "GALAXY_BLOCKED_BYTES",
+    "GALAXY_BLOCK_PIXELS",
     "GIB",
     "HEADROOM",
     "MIB",
@@ -368,8 +370,17 @@ def _paper_stages(cfg: RunConfig, regions: Sequence[Region], settings: Sequence[
     return stages
 
 
+#: galaxy30 above nside 256 is evaluated in blocks of GALAXY_BLOCK_PIXELS pixels: bytes per sky pixel and per
+#: block pixel (measured peaks above the import baseline: 1.06 GiB at nside 512, 18'; 1.75 GiB at nside 1024, 10')
+GALAXY_BLOCKED_BYTES = (72.0, 250.0)
+GALAXY_BLOCK_PIXELS = 1 << 22
+
+
 def _sky_scratch(cfg: RunConfig, npix_sky: int, ncomp: int) -> float:
     """Peak bytes while the sky is made (built-in: per pixel and source; FITS: per pixel and field)."""
+    if cfg.sky.source == "galaxy30" and npix_sky > 12 * 256**2:
+        per_pixel, per_block_pixel = GALAXY_BLOCKED_BYTES
+        return per_pixel * npix_sky + per_block_pixel * min(npix_sky, GALAXY_BLOCK_PIXELS)
     return SKY_BYTES_PER_PIXEL.get(cfg.sky.source, FITS_BYTES_PER_PIXEL * ncomp) * npix_sky
 
 

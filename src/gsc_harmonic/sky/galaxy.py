@@ -36,7 +36,8 @@ Model (angles l, b galactic; ``d(n, n_0)`` the angular distance)::
 * modulation ``M = exp(eps g - eps^2 / 2)`` (log-normal, positive, unit mean for a
   Gaussian g) with ``g`` a unit-rms Gaussian random field with
   ``C_l ~ l^-3`` for ``l >= 8`` (small scales only, so that the disk is not
-  brightened or dimmed as a whole by a random quadrupole), drawn from
+  brightened or dimmed as a whole by a random quadrupole) and unit rms over
+  ``l <= 383`` (:func:`galaxy_random_alm`), drawn from
   ``numpy.random.default_rng(seed)``: the random small-scale structure,
   proportional to the disk (``eps_disk = 0.25``) and halo (``eps_halo = 0.07``).
   The disk modulation is tapered to zero at the Galactic centre,
@@ -84,6 +85,34 @@ at its default band limit, refuses a sky whose map dips below 0 K, naming the
 nside, the seed and the place (nside >= 32 is positive for every seed tested).  Smoothing more at low
 nside would keep the map positive but change the sky the configuration names;
 it is not done.
+
+Resolution
+----------
+``sky.fwhm_arcmin`` (10 to 72 arcmin, default 72 = 1.2 deg) with ``sky.nside`` up to 1024 gives
+a finer Galaxy; the default sky is unchanged bit for bit.  A FWHM below 72' needs an nside whose
+band limit resolves it as the default does, ``(3 nside - 1) 3 nside FWHM^2 >= 383 x 384 x 72^2``
+(:func:`gsc_harmonic.config.sections.galaxy_min_nside`: 36' at 256, 18' at 512, 10' at 1024,
+where ``b_l`` = 7.4e-4 at l = 3071).  Nothing is fitted at the new scales; the model is evaluated
+on the finer grid and its small-scale law continues:
+
+* the random field g keeps ``C_l = A l^-3``, A fixed by unit rms over ``8 <= l <= 383``, at every
+  band limit: its a_lm up to l = 383 are the default sky's bit for bit (ell-major draws), and the
+  same law goes on to ``3 nside - 1`` (``tests/test_galaxy_resolution.py``).  g was once scaled
+  to unit rms over its whole band, which lowered its l <= 383 part by 0.46 / 0.69 / 0.80 % at
+  nside 256 / 512 / 1024: skies at nside >= 256 differ from that by up to 1.4e-4 of the largest
+  a_lm (nside 256);
+* the sky's spectrum is ``C_l = b_l^2 C_l^raw`` with ``b_l = exp(-l (l + 1) sigma^2 / 2)``,
+  ``sigma = FWHM / sqrt(8 ln 2)``.  The default sky's ``C_l^raw`` at ``100 <= l <= 383`` is
+  ``3.1e-15 K^2 (l / 400)^-4.21`` (seed 1234), and the finer skies continue it: slope -4.21 at
+  400 <= l <= 674 (nside 256), -4.20 at 400-800 (nside 1024), amplitude 0.85-0.97 of the
+  continued law up to l = 1000.  Above l ~ 1000 the random structure (the modulated disk, C_l ~
+  l^-3) takes over from the smooth shapes (~ l^-4.8): the local slope is -3.64 at 800-1500 and
+  -3.26 at 1500-2427 (= 3 sigma_l of 10'), 2.0x the continued -4.21 law at l = 2427.  At
+  l < 100 the nside-1024 sky equals the default within 0.2 % (a_lm rms, both at 72').
+
+The minimum stays that of the default sky (0.046 mK at nside 1024, 10'; the map passes the
+positivity check, made at the sky's own nside above 256).  Cost at nside 1024 (model grid 2048,
+evaluated in blocks of 4 Mi pixels): peak 1.9 GiB, 87 CPU-seconds (healpy's transforms threaded).
 """
 from __future__ import annotations
 
@@ -102,11 +131,13 @@ log = logging.getLogger(__name__)
 __all__ = [
     "Galaxy30Params",
     "BrightRegion",
+    "CALIBRATION_LMAX",
     "DEFAULT_REGIONS",
     "PAPER_STATISTICS",
     "galaxy30",
     "galaxy30_parts",
     "galaxy_components",
+    "galaxy_random_alm",
     "galaxy_statistics",
 ]
 
@@ -118,6 +149,12 @@ PAPER_STATISTICS: dict[str, float] = {
     "min_K": 0.05e-3,
     "median_K": 0.1e-3,
 }
+
+#: Band limit of the calibration (nside 128): the random field has unit rms over l <= this
+#: at every nside, so a finer sky continues the calibrated one (module docstring, "Resolution").
+CALIBRATION_LMAX = 3 * 128 - 1
+#: Pixels of the model grid evaluated at once (the whole grid up to nside_model 512).
+_BLOCK_PIXELS = 1 << 22
 
 
 @dataclass(frozen=True)
@@ -223,48 +260,37 @@ def _unit(l_rad: float, b_rad: float) -> NDArray[np.float64]:
     return np.array([np.cos(b_rad) * np.cos(l_rad), np.cos(b_rad) * np.sin(l_rad), np.sin(b_rad)])
 
 
-def galaxy_components(
-    nside_model: int, lmax: int, seed: int, params: Galaxy30Params
-) -> dict[str, NDArray[np.float64]]:
-    """Unit-amplitude model components at the pixel centres (RING, ``nside_model``).
+def galaxy_random_alm(lmax: int, seed: int, params: Galaxy30Params) -> NDArray[np.complex128]:
+    """a_lm of the random modulation field g (dimensionless, healpy layout at ``lmax``).
 
-    Returns a dict with ``"thin"``, ``"thick"``, ``"halo"``, ``"loop"`` (each
-    already multiplied by its log-normal modulation), ``"bulge"`` and
-    ``"regions"`` (in K for ``regions_scale = 1``), so that
-    ``T_raw = thin_K*thin + thick_K*thick + halo_K*halo + loop_K*loop
-    + bulge_K*bulge + regions_scale*regions``.  Used by :func:`galaxy30` and by
-    the offline calibration.
-
-    Parameters
-    ----------
-    nside_model : int
-        nside of the evaluation grid.
-    lmax : int
-        Band limit of the random modulation field.
-    seed : int
-        Seed of ``numpy.random.default_rng`` for the random field.
-    params : Galaxy30Params
-        Shapes (the amplitudes are not applied here).
+    ``C_l = A l^random_slope`` for ``random_lmin <= l <= lmax``, drawn ell-major from
+    ``numpy.random.default_rng(seed)`` (:func:`~gsc_harmonic.sky.random.gaussian_alm`: the
+    a_lm up to any l do not depend on ``lmax``), scaled so that the part at
+    ``l <= min(lmax, CALIBRATION_LMAX)`` has unit rms over the sphere: a higher ``lmax``
+    keeps the calibrated band's a_lm bit for bit and continues the same law above it.
     """
     p = params
-    npix = hp.nside2npix(nside_model)
-    vec = np.asarray(hp.pix2vec(nside_model, np.arange(npix)))
-    theta, phi = hp.pix2ang(nside_model, np.arange(npix))
-    b = 0.5 * np.pi - theta
-    absb_deg = np.degrees(np.abs(b))
-    l_wr = np.degrees(np.angle(np.exp(1j * phi)))  # (-180, 180]
-
-    # random modulation field, C_l ~ l^slope for l >= lmin, unit rms
     rng = np.random.default_rng(seed)
     ell = np.arange(lmax + 1, dtype=np.float64)
     cl = np.zeros(lmax + 1)
     sel = ell >= p.random_lmin
     cl[sel] = ell[sel] ** p.random_slope
     galm = gaussian_alm(cl, rng)
-    rms = alm_rms(galm, lmax)
-    if rms > 0.0:  # else no multipole in [random_lmin, lmax] (lmax < 8): no random structure, g = 0
+    band = min(lmax, CALIBRATION_LMAX)
+    rms = alm_rms(galm if band == lmax else galm[hp.Alm.getlm(lmax)[0] <= band], band)
+    if rms > 0.0:  # else no multipole in [random_lmin, band] (lmax < 8): no random structure, g = 0
         galm /= rms
-    g = hp.alm2map(galm, nside_model, lmax=lmax, pixwin=False)
+    return galm
+
+
+def _shapes(pix: NDArray[np.int64], nside_model: int, g: NDArray[np.float64],
+            p: Galaxy30Params) -> dict[str, NDArray[np.float64]]:
+    """thin, thick, halo, loop (modulated) and bulge at the RING pixels ``pix`` (g: the field there)."""
+    vec = np.asarray(hp.pix2vec(nside_model, pix))
+    theta, phi = hp.pix2ang(nside_model, pix)
+    b = 0.5 * np.pi - theta
+    absb_deg = np.degrees(np.abs(b))
+    l_wr = np.degrees(np.angle(np.exp(1j * phi)))  # (-180, 180]
     d_gc = np.degrees(np.arccos(np.clip(vec[0], -1.0, 1.0)))  # distance from (l, b) = (0, 0)
     eps_disk = p.eps_disk * (1.0 - np.exp(-0.5 * (d_gc / p.gc_quiet_deg) ** 2))
     m_disk = np.exp(eps_disk * g - 0.5 * eps_disk**2)
@@ -278,14 +304,67 @@ def galaxy_components(
     d_loop = np.degrees(np.arccos(np.clip(c_loop @ vec, -1.0, 1.0)))
     loop = np.exp(-0.5 * ((d_loop - p.loop_radius_deg) / p.loop_width_deg) ** 2) * m_halo
     bulge = np.exp(-0.5 * (l_wr / p.bulge_sigma_l_deg) ** 2 - 0.5 * (np.degrees(b) / p.bulge_sigma_b_deg) ** 2)
+    return {"thin": thin, "thick": thick, "halo": halo, "loop": loop, "bulge": bulge}
 
-    regions = np.zeros(npix)
+
+def _regions(nside_model: int, p: Galaxy30Params) -> NDArray[np.float64]:
+    """The bright regions' Gaussians (K for regions_scale = 1), RING at ``nside_model``."""
+    regions = np.zeros(hp.nside2npix(nside_model))
     for reg in p.regions:
         c = _unit(np.radians(reg.l_deg), np.radians(reg.b_deg))
         pix = hp.query_disc(nside_model, c, np.radians(6.0 * reg.sigma_deg))
-        d = np.arccos(np.clip(c @ vec[:, pix], -1.0, 1.0))
+        vec = np.asfortranarray(hp.pix2vec(nside_model, pix))  # the layout (and BLAS path) of vec[:, pix]
+        d = np.arccos(np.clip(c @ vec, -1.0, 1.0))
         regions[pix] += reg.peak_K * np.exp(-0.5 * (d / np.radians(reg.sigma_deg)) ** 2)
-    return {"thin": thin, "thick": thick, "halo": halo, "loop": loop, "bulge": bulge, "regions": regions}
+    return regions
+
+
+def galaxy_components(
+    nside_model: int, lmax: int, seed: int, params: Galaxy30Params
+) -> dict[str, NDArray[np.float64]]:
+    """Unit-amplitude model components at the pixel centres (RING, ``nside_model``).
+
+    Returns a dict with ``"thin"``, ``"thick"``, ``"halo"``, ``"loop"`` (each
+    already multiplied by its log-normal modulation), ``"bulge"`` and
+    ``"regions"`` (in K for ``regions_scale = 1``), so that
+    ``T_raw = thin_K*thin + thick_K*thick + halo_K*halo + loop_K*loop
+    + bulge_K*bulge + regions_scale*regions``.  Used by the polarized Galaxy and by
+    the offline calibration (:func:`galaxy30` evaluates the same in blocks of pixels).
+
+    Parameters
+    ----------
+    nside_model : int
+        nside of the evaluation grid.
+    lmax : int
+        Band limit of the random modulation field (:func:`galaxy_random_alm`).
+    seed : int
+        Seed of ``numpy.random.default_rng`` for the random field.
+    params : Galaxy30Params
+        Shapes (the amplitudes are not applied here).
+    """
+    g = hp.alm2map(galaxy_random_alm(lmax, seed, params), nside_model, lmax=lmax, pixwin=False)
+    comp = _shapes(np.arange(hp.nside2npix(nside_model)), nside_model, g, params)
+    comp["regions"] = _regions(nside_model, params)
+    return comp
+
+
+def _raw_map(nside_model: int, lmax: int, seed: int, p: Galaxy30Params,
+             block: int = _BLOCK_PIXELS) -> NDArray[np.float64]:
+    """T_raw (K, RING at ``nside_model``) evaluated ``block`` pixels at a time.
+
+    The same numbers as ``_combine(galaxy_components(...))`` (element by element), holding
+    the field g, the regions and T_raw whole but the other components one block at a time
+    (at nside 1024 the whole components would take ~5 GiB).
+    """
+    g = hp.alm2map(galaxy_random_alm(lmax, seed, p), nside_model, lmax=lmax, pixwin=False)
+    regions = _regions(nside_model, p)
+    raw = np.empty(regions.size)
+    for lo in range(0, raw.size, block):
+        sl = slice(lo, min(lo + block, raw.size))
+        comp = _shapes(np.arange(sl.start, sl.stop), nside_model, g[sl], p)
+        comp["regions"] = regions[sl]
+        raw[sl] = _combine(comp, p)
+    return raw
 
 
 def _combine(comp: dict[str, NDArray[np.float64]], p: Galaxy30Params) -> NDArray[np.float64]:
@@ -313,7 +392,8 @@ def galaxy30(
         Seed of the random small-scale field (``numpy.random.default_rng(seed)``);
         the same seed always gives the same sky.
     fwhm_deg : float
-        FWHM (deg) of the final Gaussian smoothing (default 1.2, the paper's resolution).
+        FWHM (deg) of the final Gaussian smoothing (default 1.2, the paper's resolution;
+        the configuration's ``sky.fwhm_arcmin / 60``, module docstring "Resolution").
     lmax : int, optional
         Band limit of the returned a_lm; default ``3 nside - 1``.  At the
         default, a sky whose map dips below 0 K is refused (ValueError, see
@@ -335,7 +415,7 @@ def galaxy30(
         Invalid arguments, or (default ``lmax``) a band-limited map that dips
         below 0 K (every seed below nside 16, some at 16; module docstring).
     """
-    alm, _, _ = galaxy30_parts(nside, seed, fwhm_deg=fwhm_deg, lmax=lmax, params=params)
+    alm, _, _ = galaxy30_parts(nside, seed, fwhm_deg=fwhm_deg, lmax=lmax, params=params, components=False)
     return Sky(alm=alm, name=name)
 
 
@@ -346,19 +426,22 @@ def galaxy30_parts(
     fwhm_deg: float = 1.2,
     lmax: int | None = None,
     params: Galaxy30Params | None = None,
+    components: bool = True,
 ) -> tuple[NDArray[np.complex128], dict[str, NDArray[np.float64]], Galaxy30Params]:
     """The T a_lm of :func:`galaxy30` (K, smoothed) and the model behind them.
 
-    Same arguments as :func:`galaxy30`.  Used by it and by the polarized
-    Galaxy (:mod:`gsc_harmonic.sky.galaxy_pol`), whose T is therefore the same
-    bits.
+    Same arguments as :func:`galaxy30`, and ``components``: False evaluates the model in
+    blocks of pixels and returns no components (what :func:`galaxy30` does: ~0.2 of the
+    memory at nside 1024; the same a_lm).  Used by :func:`galaxy30` and by the polarized
+    Galaxy (:mod:`gsc_harmonic.sky.galaxy_pol`), whose T is therefore the same bits.
 
     Returns
     -------
     alm : numpy.ndarray
         complex128 T a_lm, healpy layout at ``lmax``, K, smoothed to ``fwhm_deg``.
     components : dict
-        :func:`galaxy_components` at ``nside_model = 2 nside`` (unit amplitudes).
+        :func:`galaxy_components` at ``nside_model = 2 nside`` (unit amplitudes); empty
+        for ``components=False``.
     params : Galaxy30Params
         The parameters used.
     """
@@ -372,9 +455,13 @@ def galaxy30_parts(
     if lmax < 0:
         raise ValueError(f"lmax must be >= 0, not {lmax}")
     nside_model = 2 * nside
-    comp = galaxy_components(nside_model, lmax, int(seed), p)
-    raw = _combine(comp, p)
+    if components:
+        comp = galaxy_components(nside_model, lmax, int(seed), p)
+        raw = _combine(comp, p)
+    else:
+        comp, raw = {}, _raw_map(nside_model, lmax, int(seed), p)
     alm = hp.map2alm(raw, lmax=lmax, iter=3, use_pixel_weights=False)
+    del raw
     if fwhm_deg > 0.0:
         alm = hp.almxfl(alm, hp.gauss_beam(np.radians(fwhm_deg), lmax=lmax))
     if default_band:
@@ -386,10 +473,10 @@ def galaxy30_parts(
 def _check_positive(alm: NDArray[np.complex128], lmax: int, nside: int, seed: int, fwhm_deg: float) -> None:
     """Refuse a band-limited Galaxy that dips below 0 K (the cut at ``lmax`` rings; see the module docstring).
 
-    The map is synthesised at ``min(16 nside, 256)``: about 5 pixels per wavelength of
-    l = lmax up to nside 16, below which the dips are found.
+    The map is synthesised at ``max(min(16 nside, 256), nside)``: about 5 pixels per wavelength of
+    l = lmax up to nside 16, below which the dips are found, and the sky's own pixels above 256.
     """
-    check_nside = min(16 * nside, 256)
+    check_nside = max(min(16 * nside, 256), nside)
     m = hp.alm2map(alm, check_nside, lmax=lmax, pixwin=False)
     i = int(np.argmin(m))
     if m[i] < 0.0:

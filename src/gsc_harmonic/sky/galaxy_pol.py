@@ -31,10 +31,13 @@ before smoothing, at ``nside_model = 2 nside``) emits a polarized intensity
   ``C_l ~ l^turb_slope`` (slope -2, i.e. equal variance per octave of l) for
   ``l >= turb_lmin``, drawn from ``numpy.random.default_rng((seed, 1))``: a
   stream apart from the T field's ``default_rng(seed)``, so T does not change.
+  Each is scaled to unit rms over ``l <= min(lmax, 383)`` (the calibrated band), so
+  that a sky finer than nside 128 (``sky.fwhm_arcmin``) keeps the calibrated a_lm
+  and continues the same law to ``3 nside - 1``, as galaxy30's random field does.
 
 Q, U are expanded with ``healpy.map2alm(pol=True)`` (3 iterations) into E, B
 a_lm up to ``lmax``, multiplied by the spin-2 Gaussian beam
-(``healpy.gauss_beam(pol=True)``, 1.2 deg FWHM) and returned with galaxy30's T
+(``healpy.gauss_beam(pol=True)``, ``fwhm_deg``: 1.2 deg unless ``sky.fwhm_arcmin`` says) and returned with galaxy30's T
 as an a_lm-defined (3, nalm) :class:`~gsc_harmonic.sky.base.Sky`.
 
 Calibration (published numbers, 30 GHz)
@@ -93,7 +96,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .base import Sky
-from .galaxy import Galaxy30Params, _unit, galaxy30_parts
+from .galaxy import CALIBRATION_LMAX, Galaxy30Params, _unit, galaxy30_parts
 from .random import alm_rms, gaussian_alm
 
 log = logging.getLogger(__name__)
@@ -184,10 +187,12 @@ def _turbulence(nside_model: int, lmax: int, seed: int, pp: GalaxyPolParams) -> 
     cl = np.zeros(lmax + 1)
     sel = ell >= pp.turb_lmin
     cl[sel] = ell[sel] ** pp.turb_slope
+    band = min(lmax, CALIBRATION_LMAX)  # unit rms over the calibrated band: a finer sky continues it
+    in_band = slice(None) if band == lmax else hp.Alm.getlm(lmax)[0] <= band
     fields = []
     for _ in range(2):
         alm = gaussian_alm(cl, rng)
-        rms = alm_rms(alm, lmax)
+        rms = alm_rms(alm[in_band], band)
         fields.append(hp.alm2map(alm / rms if rms > 0 else alm, nside_model, lmax=lmax, pixwin=False))
     dgamma = np.radians(pp.angle_rms_deg) * fields[0]
     mod = np.exp(pp.frac_eps * fields[1] - 0.5 * pp.frac_eps**2)
