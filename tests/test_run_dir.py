@@ -399,6 +399,19 @@ def test_compare_writes_a_manifest(tmp_path, monkeypatch, capsys):
     assert "not empty" in _error_line(capsys)
 
 
+def test_interrupted_compare_says_its_directory_is_incomplete(tmp_path, monkeypatch, capsys):
+    def interrupted(out_dir, **kwargs):
+        write_text(Path(out_dir) / "comparison.md", "| half a table |\n")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "run_comparison", interrupted)
+    out = tmp_path / "cmp"
+    assert run_main(["-q", "compare", "--out", str(out)]) == 130
+    err = capsys.readouterr().err.strip()
+    assert 'marked incomplete (run.json status "incomplete")' in err and "no partial file" not in err, err
+    assert read_manifest(out)["status"] == "incomplete"
+
+
 # ------------------------------------------------------------------ a run that never began leaves nothing
 def test_refused_input_leaves_no_run_directory(tmp_path, capsys, monkeypatch):
     """A run refused after its directory was prepared (an input error raised while simulating, as a zero

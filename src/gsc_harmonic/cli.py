@@ -364,8 +364,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "compare": _cmd_compare}
     try:
         return handlers[args.command](args)
-    except KeyboardInterrupt:
-        print("gsc-harmonic: interrupted; no partial file was left behind", file=sys.stderr)
+    except KeyboardInterrupt:  # run handles its own; here compare, pattern, plan, show-config
+        out = getattr(args, "out", None)
+        left = f"; {_left_as(out, 'run it again with --overwrite')}" if out and run_status(out) == "incomplete" else ""
+        print(f"gsc-harmonic: interrupted{left}", file=sys.stderr)
         return 130
     except Exception as exc:  # ConfigError, GraspFormatError, FileExistsError, MemoryError, ducc0, h5py, ...
         if args.verbose:
