@@ -40,7 +40,6 @@ import argparse
 import datetime
 import importlib.metadata
 import importlib.util
-import json
 import multiprocessing as mp
 import os
 import platform
@@ -53,6 +52,8 @@ import traceback
 from pathlib import Path
 
 import numpy as np
+
+from gsc_harmonic.io.atomic import write_json
 
 PEERS = {"toast": "toast", "toast_fwhm4": "toast", "litebird_sim": "litebird_sim",
          "litebird_sim_e2g": "litebird_sim"}
@@ -428,9 +429,7 @@ def main() -> None:
         extra = f", unmapped {a['unmapped_max_rel']:.2e}" if "unmapped_max_rel" in a else ""
         print(f"agreement {name}: {a['mapping']}: {a['max_rel']:.2e} of peak ({a['n_samples']} samples){extra}")
     args.json.parent.mkdir(parents=True, exist_ok=True)
-    part = args.json.with_suffix(args.json.suffix + ".part")
-    part.write_text(json.dumps(res, indent=2))
-    os.replace(part, args.json)
+    write_json(args.json, res)
     print(f"wrote {args.json}")
     if tmp is not None:
         tmp.cleanup()

@@ -43,7 +43,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
-import json
 import os
 import sys
 import tempfile
@@ -54,6 +53,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchmark_peers import machine_info, rss_mib, run_in_child
+
+from gsc_harmonic.io.atomic import write_json
 
 GIB = float(2**30)
 REGION_NAMES = ("main", "intermediate", "far")
@@ -407,9 +408,7 @@ def main() -> None:
                 m["errors"] = errors(dict(np.load(f)), subset, direct, nsides, peaks)
     print_table(res)
     args.json.parent.mkdir(parents=True, exist_ok=True)
-    part = args.json.with_suffix(args.json.suffix + ".part")
-    part.write_text(json.dumps(res, indent=2))
-    os.replace(part, args.json)
+    write_json(args.json, res)
     print(f"wrote {args.json}")
     if tmp is not None:
         tmp.cleanup()

@@ -65,13 +65,13 @@ from ..pipeline.paper_run import build_patterns, harmonic_settings
 from ..pipeline.polarization import is_polarized
 from ..scan.from_config import scan_from_config
 from ..sky.fits import check_fits_sky_file
+from ..sky.galaxy import MODEL_BLOCK_PIXELS
 from .cost import predict_memory
 
 __all__ = [
     "BYTES",
     "FITS_BYTES_PER_PIXEL",
     "GALAXY_BLOCKED_BYTES",
-    "GALAXY_BLOCK_PIXELS",
     "GIB",
     "HEADROOM",
     "MIB",
@@ -370,17 +370,18 @@ def _paper_stages(cfg: RunConfig, regions: Sequence[Region], settings: Sequence[
     return stages
 
 
-#: galaxy30 above nside 256 is evaluated in blocks of GALAXY_BLOCK_PIXELS pixels: bytes per sky pixel and per
-#: block pixel (measured peaks above the import baseline: 1.06 GiB at nside 512, 18'; 1.75 GiB at nside 1024, 10')
+#: galaxy30 above nside 256 evaluates its model grid (nside_model = 2 nside) in blocks of
+#: ``sky.galaxy.MODEL_BLOCK_PIXELS``: bytes per sky pixel and per pixel of one block, chosen to bound the
+#: measured peaks above the import baseline (1.06e9 B at nside 512, 18'; 1.88e9 B at nside 1024, 10'; these
+#: constants predict 1.27e9 and 1.96e9)
 GALAXY_BLOCKED_BYTES = (72.0, 250.0)
-GALAXY_BLOCK_PIXELS = 1 << 22
 
 
 def _sky_scratch(cfg: RunConfig, npix_sky: int, ncomp: int) -> float:
     """Peak bytes while the sky is made (built-in: per pixel and source; FITS: per pixel and field)."""
     if cfg.sky.source == "galaxy30" and npix_sky > 12 * 256**2:
         per_pixel, per_block_pixel = GALAXY_BLOCKED_BYTES
-        return per_pixel * npix_sky + per_block_pixel * min(npix_sky, GALAXY_BLOCK_PIXELS)
+        return per_pixel * npix_sky + per_block_pixel * min(4 * npix_sky, MODEL_BLOCK_PIXELS)
     return SKY_BYTES_PER_PIXEL.get(cfg.sky.source, FITS_BYTES_PER_PIXEL * ncomp) * npix_sky
 
 

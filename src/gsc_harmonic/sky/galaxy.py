@@ -132,6 +132,7 @@ __all__ = [
     "Galaxy30Params",
     "BrightRegion",
     "CALIBRATION_LMAX",
+    "MODEL_BLOCK_PIXELS",
     "DEFAULT_REGIONS",
     "PAPER_STATISTICS",
     "galaxy30",
@@ -154,7 +155,7 @@ PAPER_STATISTICS: dict[str, float] = {
 #: at every nside, so a finer sky continues the calibrated one (module docstring, "Resolution").
 CALIBRATION_LMAX = 3 * 128 - 1
 #: Pixels of the model grid evaluated at once (the whole grid up to nside_model 512).
-_BLOCK_PIXELS = 1 << 22
+MODEL_BLOCK_PIXELS = 1 << 22
 
 
 @dataclass(frozen=True)
@@ -349,7 +350,7 @@ def galaxy_components(
 
 
 def _raw_map(nside_model: int, lmax: int, seed: int, p: Galaxy30Params,
-             block: int = _BLOCK_PIXELS) -> NDArray[np.float64]:
+             block: int = MODEL_BLOCK_PIXELS) -> NDArray[np.float64]:
     """T_raw (K, RING at ``nside_model``) evaluated ``block`` pixels at a time.
 
     The same numbers as ``_combine(galaxy_components(...))`` (element by element), holding
