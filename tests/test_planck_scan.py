@@ -1,4 +1,6 @@
 """Planck-like scan: fast quaternion pointings against the frame construction shared with scan.paper (scan.frames)."""
+from fractions import Fraction
+
 import healpy as hp
 import numpy as np
 import pytest
@@ -247,6 +249,54 @@ def test_circle_copied_to_each_spin_equals_every_sample_computed(monkeypatch):
     assert copied[:, 0].min() >= 0 and copied[:, 0].max() <= np.pi
     assert copied[:, 1].min() >= 0 and copied[:, 1].max() <= 2 * np.pi
     assert np.all(np.abs(copied[:, 2]) <= np.pi)
+
+
+def test_phases_repeating_every_few_spins_are_copied():
+    # 1.37 Hz and 60 s spins: 82.2 samples per spin, whole again after q = 5 spins (m = 411), and
+    # 822 samples per 600 s period = 2 repeats: pointing() computes each period's first 411 samples
+    # and copies them; forcing the per-sample path must agree to round-off (the copy's phase
+    # 2 pi mod(r / 82.2, 1) and the sample's own differ by ~1e-16 k / 82.2 rad), and both must
+    # agree with the 3x3 frame path to the target
+    det = Detector("x", np.radians(3.0), np.radians(40.0), psi_pol=np.radians(22.5))
+    scan = _small(sample_rate=1.37, detectors=(det,))
+    assert not scan.phases_repeat and scan.repeat_samples == 411
+    assert PlanckScan(sample_rate=32.51).repeat_samples == 9753  # 1950.6 per spin: q = 5, 12 per hour
+    assert PlanckScan(sample_rate=32.5123).repeat_samples is None
+    k0, k1 = 100, scan.n_samples - 33  # starts and ends inside a repeat, spans period boundaries
+    n = k1 - k0
+    copied, pix_copied = np.empty((n, 3)), np.empty(n, dtype=np.int64)
+    scan.pointing(k0, k1, det, nthreads=2, out=copied, pixel_nside=16, pixel_out=pix_copied)
+    slow = frames_to_euler(scan.beam_frames(np.arange(k0, k1), det))
+    assert np.max(_angle_diff(copied, slow)) < TOL
+    every_scan = _small(sample_rate=1.37, detectors=(det,))
+    every_scan.__dict__["repeat_samples"] = None  # the cached property, forced off: every sample computed
+    every, pix_every = np.empty((n, 3)), np.empty(n, dtype=np.int64)
+    every_scan.pointing(k0, k1, det, out=every, pixel_nside=16, pixel_out=pix_every)
+    assert np.max(_angle_diff(copied, every)) < 1e-13
+    assert np.array_equal(pix_copied, pix_every)
+
+
+def test_rotated_half_phase_keeps_the_target_late_in_a_mission():
+    # non-repeating phases (1950.3995 samples per spin): each piece of 2**14 samples rotates its
+    # first sample's half-phase by a cached table instead of a sine and cosine per sample; four
+    # years in, against the 3x3 frame path (its own phase per sample), and the pieces are a fixed
+    # grid: any split of the range gives the same bits
+    scan = PlanckScan(sample_rate=32.50666, mission_duration=4 * JULIAN_YEAR_S)
+    det = scan.detectors[0]
+    assert scan.repeat_samples is None and not scan.phases_repeat
+    k0 = scan.n_samples - 50_000
+    fast = scan.pointing(k0, scan.n_samples, det, nthreads=2)
+    k = np.arange(k0, scan.n_samples, 13)
+    assert np.max(_angle_diff(fast[k - k0], frames_to_euler(scan.beam_frames(k, det)))) < TOL
+    split = np.concatenate([scan.pointing(a, min(a + 7_777, scan.n_samples), det)
+                            for a in range(k0, scan.n_samples, 7_777)])
+    assert np.array_equal(fast, split)
+    # the phase itself, against exact rational arithmetic on the same f_s T_spin: ~1e-16 of a
+    # spin (mod(k / nu, 1) in floating point errs by 2.9e-9 rad here)
+    nu = Fraction(scan.samples_per_spin_float)
+    exact = np.array([float(2 * Fraction(int(j)) / nu % 2) for j in k[::97]]) * np.pi
+    d = scan.spin_phase(k[::97]) - exact
+    assert np.max(np.abs((d + np.pi) % (2 * np.pi) - np.pi)) < 1e-12
 
 
 def test_pixels_of_beam_centres():

@@ -13,7 +13,6 @@ from __future__ import annotations
 import functools
 import math
 import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -24,6 +23,8 @@ from ..config import AXIS_MOTIONS
 from ..conventions import ecliptic_to_galactic_matrix, frames_to_euler, rot_z, rotate_frames
 from ..units import JULIAN_YEAR_S
 from .frames import anti_sun_direction, beam_frames, beam_offset_rotation, in_coord, spin_axis, telescope_frames
+from .phase_pieces import HalfPhase, run_each, spin_phase, tile_into
+from .phase_pieces import pieces as piece_grid
 from .quaternions import pointing_to_quaternion, quat_mul, quaternion_to_pointing
 
 __all__ = ["Detector", "PlanckScan", "DEFAULT_DETECTORS", "SUN_RATE"]
@@ -77,33 +78,6 @@ DEFAULT_DETECTORS: tuple[Detector, ...] = (
 
 
 _BLOCK = 64
-_PIECE = 1 << 14
-
-
-def _run_each(work, items: Sequence, nthreads: int) -> None:
-    """``work(item)`` for every item, on ``nthreads`` threads when there is more than one item
-    (numpy ufuncs and ducc0 release the GIL)."""
-    if nthreads <= 1 or len(items) <= 1:
-        for item in items:
-            work(item)
-    else:
-        with ThreadPoolExecutor(max_workers=nthreads) as pool:
-            list(pool.map(work, items))
-
-
-def _tile_into(ring: NDArray, j0: int, out: NDArray) -> None:
-    """Fill ``out`` (n, ...) with ``ring[(j0 + t) % len(ring)]``, t = 0 ... n - 1 (block copies)."""
-    nps, n = ring.shape[0], out.shape[0]
-    pos = 0
-    if j0:
-        pos = min(n, nps - j0)
-        out[:pos] = ring[j0:j0 + pos]
-    full = (n - pos) // nps
-    if full:
-        out[pos:pos + full * nps].reshape((full,) + ring.shape)[...] = ring
-        pos += full * nps
-    if pos < n:
-        out[pos:] = ring[:n - pos]
 
 
 @functools.lru_cache(maxsize=16)
@@ -247,6 +221,26 @@ class PlanckScan:
         return (self.axis_motion == "stepped" and self.samples_per_spin is not None
                 and self.spins_per_period is not None)
 
+    @functools.cached_property
+    def repeat_samples(self) -> int | None:
+        """Samples m after which the sample phases repeat within every pointing period, or None.
+
+        Stepped axis, phases that do not repeat every spin (else the spin itself repeats:
+        :attr:`phases_repeat`), whole samples per period n_p, and the smallest q >= 1 with
+        m = q f_s T_spin a whole number (to 1e-9) dividing n_p at least twice: 9753 (q = 5) at
+        32.51 Hz and 1 h periods.  Every period then starts at phase 0 and is its first m
+        samples repeated n_p / m times (:meth:`pointing` computes them once and copies them).
+        """
+        n_p = self.samples_per_period
+        if self.axis_motion != "stepped" or self.phases_repeat or n_p is None:
+            return None
+        nu = self.samples_per_spin_float
+        for q in range(1, int(n_p // nu) + 1):
+            m = round(q * nu)
+            if abs(q * nu - m) <= 1e-9 * q * nu:  # the first whole m; its multiples divide n_p only if m does
+                return int(m) if (n_p % m == 0 and n_p // m >= 2) else None
+        return None
+
     @property
     def n_periods(self) -> int:
         """Number of pointing periods (the mission duration rounded up to whole periods)."""
@@ -274,12 +268,9 @@ class PlanckScan:
         return np.asarray(k, dtype=np.float64) / self.sample_rate
 
     def spin_phase(self, k: NDArray[np.int64]) -> NDArray[np.float64]:
-        """omega of samples k, radians in [0, 2 pi); exact integer arithmetic when f_s T_spin is an integer."""
-        k = np.asarray(k, dtype=np.int64)
-        nps = self.samples_per_spin
-        if nps is not None:
-            return (2.0 * np.pi / nps) * np.mod(k, nps)
-        return 2.0 * np.pi * np.mod(k / self.samples_per_spin_float, 1.0)
+        """omega of samples k, radians in [0, 2 pi): :func:`~gsc_harmonic.scan.phase_pieces.spin_phase`
+        with nu = f_s T_spin (exact integer arithmetic when nu is whole, split precision otherwise)."""
+        return spin_phase(k, self.samples_per_spin_float)
 
     # ------------------------------------------------------------ spin axis
     def spin_axis_at(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -347,8 +338,10 @@ class PlanckScan:
         """ducc0 pointing (theta, phi, psi), radians, galactic, of samples k0 <= k < k1: (k1 - k0, 3) float64.
 
         Stepped axis: the quaternion path per period (fast; ``nthreads`` numpy
-        threads over sub-ranges); when the phases repeat, each period's circle is
-        computed once and copied to its spins (docs/conventions.md, "Planck-like scan").  Continuous axis:
+        threads over sub-ranges); when the phases repeat every spin, each period's circle is
+        computed once and copied to its spins, and when they repeat every q spins
+        (:attr:`repeat_samples`), each period's first q spins are (docs/conventions.md,
+        "Planck-like scan").  Continuous axis:
         the same quaternion form with the axis's (A, B) interpolated between knots.  With
         ``pixel_nside`` and ``pixel_out`` (int64, (k1 - k0,)), also the RING pixel of
         each beam centre (``ducc0.healpix``, the same as ``healpy.ang2pix``), computed
@@ -384,41 +377,34 @@ class PlanckScan:
         periods = np.arange(p_first, p_last + 1)
         a, b = self.period_quaternions(periods, detector)
         bounds = self.period_first_sample(np.arange(p_first, p_last + 2))
-        if self.phases_repeat:
-            # every spin of a period repeats the period's circle bit for bit: compute the circle
-            # once (the same arithmetic as ring_pointing) and copy it to each spin
-            nps = int(self.samples_per_spin)
-            c, sn = self._phase_table
-
+        repeat = int(self.samples_per_spin) if self.phases_repeat else self.repeat_samples
+        if repeat is not None:
+            # every spin (or every q spins, :attr:`repeat_samples`) of a period repeats its first
+            # ``repeat`` samples bit for bit: compute them once (the arithmetic of ring_pointing, or of
+            # pointing_detectors on the period's first repeat) and copy them to the other repeats
             def period_work(i: int) -> None:
                 lo, hi = max(int(bounds[i]), k0), min(int(bounds[i + 1]), k1)
                 if hi <= lo:
                     return
-                ring = np.empty((nps, 3), dtype=np.float64)
-                self._fill(c, sn, a[i], b[i], ring)
-                j0 = (lo - int(bounds[i])) % nps
-                _tile_into(ring, j0, out[lo - k0:hi - k0])
+                ring = np.empty((repeat, 3), dtype=np.float64)
+                self._half.fill_samples(int(bounds[i]), int(bounds[i]) + repeat, a[i], b[i], ring)
+                j0 = (lo - int(bounds[i])) % repeat
+                tile_into(ring, j0, out[lo - k0:hi - k0])
                 if hb is not None:
-                    _tile_into(hb.ang2pix(ring[:, :2]), j0, pixel_out[lo - k0:hi - k0])
+                    tile_into(hb.ang2pix(ring[:, :2]), j0, pixel_out[lo - k0:hi - k0])
 
-            _run_each(period_work, range(len(periods)), nthreads)
+            run_each(period_work, range(len(periods)), nthreads)
             return out
-        # pieces of at most _PIECE samples, each inside one period: the ~10 temporaries of a piece
-        # stay in cache (much faster than pieces of 2**17 samples)
-        pieces = []
-        for i in range(len(periods)):
-            lo, hi = max(int(bounds[i]), k0), min(int(bounds[i + 1]), k1)
-            for a0 in range(lo, hi, _PIECE):
-                pieces.append((i, a0, min(a0 + _PIECE, hi)))
+        pieces = [(i, lo, hi) for i in range(len(periods))
+                  for lo, hi in piece_grid(max(int(bounds[i]), k0), min(int(bounds[i + 1]), k1))]
 
         def work(piece):
             i, lo, hi = piece
-            c, sn = self._half_phase_cos_sin(lo, hi)
-            self._fill(c, sn, a[i], b[i], out[lo - k0:hi - k0])
+            self._half.fill_piece(lo, hi, a[i], b[i], out[lo - k0:hi - k0])
             if hb is not None:
                 hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0])
 
-        _run_each(work, pieces, nthreads)
+        run_each(work, pieces, nthreads)
         return out
 
     # ------------------------------------------------------------ continuous axis
@@ -468,7 +454,7 @@ class PlanckScan:
             j = np.minimum(np.floor(x).astype(np.int64), j1 - 1)
             f = x - j
             j -= j0
-            c, sn = self._half_phase_cos_sin(lo, hi)
+            c, sn = self._half.cos_sin(lo, hi)
             comps = []
             for a in range(4):
                 qa = np.take(step[a], j)
@@ -485,35 +471,12 @@ class PlanckScan:
             if hb is not None:
                 hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0])
 
-        _run_each(work, [(a, min(a + _PIECE, k1)) for a in range(k0, k1, _PIECE)], nthreads)
+        run_each(work, list(piece_grid(k0, k1)), nthreads)
 
     @functools.cached_property
-    def _phase_table(self) -> tuple[NDArray, NDArray] | None:
-        nps = self.samples_per_spin
-        if nps is None:
-            return None
-        half = 0.5 * self.spin_phase(np.arange(nps))
-        return np.cos(half), np.sin(half)
-
-    def _half_phase_cos_sin(self, lo: int, hi: int) -> tuple[NDArray, NDArray]:
-        """cos(omega/2), sin(omega/2) of samples lo <= k < hi (a table when the phases are periodic)."""
-        tab = self._phase_table
-        if tab is None:
-            half = 0.5 * self.spin_phase(np.arange(lo, hi))
-            return np.cos(half), np.sin(half)
-        nps = tab[0].size
-        j0 = lo % nps
-        reps = -(-(j0 + hi - lo) // nps)
-        return np.tile(tab[0], reps)[j0:j0 + hi - lo], np.tile(tab[1], reps)[j0:j0 + hi - lo]
-
-    @staticmethod
-    def _fill(c: NDArray, s: NDArray, a: NDArray, b: NDArray, out: NDArray) -> None:
-        comps = []
-        for j in range(4):
-            q = c * a[j]
-            q += s * b[j]
-            comps.append(q)
-        quaternion_to_pointing(*comps, out=out)
+    def _half(self) -> HalfPhase:
+        """cos(omega/2), sin(omega/2) of the samples, and the held-axis pointing built on them."""
+        return HalfPhase(self.samples_per_spin_float)
 
     def ring_pointing(self, periods, detector: Detector) -> NDArray[np.float64]:
         """Pointing of one spin per period, (n_periods, samples_per_spin, 3): the circle each period repeats.
@@ -526,10 +489,10 @@ class PlanckScan:
         periods = np.atleast_1d(np.asarray(periods, dtype=np.int64))
         nps = int(self.samples_per_spin)
         a, b = self.period_quaternions(periods, detector)
-        c, s = self._phase_table  # the same phases as :meth:`pointing`, bit for bit
+        c, s = self._half.table  # the same phases as :meth:`pointing`, bit for bit
         out = np.empty((len(periods), nps, 3), dtype=np.float64)
         for i in range(len(periods)):
-            self._fill(c, s, a[i], b[i], out[i])
+            self._half.fill(c, s, a[i], b[i], out[i])
         return out
 
     # ------------------------------------------------------------ held circles (stepped axis)
@@ -564,16 +527,15 @@ class PlanckScan:
         ab = [self.period_quaternions(periods, d) for d in detectors]
         pieces, pos = [], 0
         for i, (lo, hi) in enumerate(ranges):
-            for a0 in range(int(lo), int(hi), _PIECE):
-                pieces.append((i, a0, min(a0 + _PIECE, int(hi)), pos + a0 - int(lo)))
+            for a0, a1 in piece_grid(int(lo), int(hi)):
+                pieces.append((i, a0, a1, pos + a0 - int(lo)))
             pos += int(hi) - int(lo)
 
         def work(piece):
             i, lo, hi, at = piece
-            c, sn = self._half_phase_cos_sin(lo, hi)
             for j, (a, b) in enumerate(ab):
                 seg = out[j, at:at + hi - lo]
-                self._fill(c, sn, a[i], b[i], seg)
+                self._half.fill_piece(lo, hi, a[i], b[i], seg)
                 hb.ang2pix(seg[:, :2], out=pixel_out[j, at:at + hi - lo])
 
-        _run_each(work, pieces, int(nthreads) if nthreads else (os.cpu_count() or 1))
+        run_each(work, pieces, int(nthreads) if nthreads else (os.cpu_count() or 1))

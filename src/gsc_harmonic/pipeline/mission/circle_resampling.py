@@ -37,8 +37,8 @@ samples per spin, q = 5, m = 9753, twelve times per hour), every period is its f
 repeated: their pointing, pixels and resampled values are computed once, then copied to the other
 repeats (the maps add the repeats before binning, ``ChunkPlan.fold``) or, with neither TOD nor
 pointing written, binned once with the repeats' weight, as a ring set (``ChunkPlan.compact``).
-The copies differ from the brute force's own sample-by-sample pointing only by the rounding of its
-phase 2 pi mod(k / (f_s T_spin), 1), ~1e-16 k / (f_s T_spin) rad.
+The brute force's pointing (:meth:`~gsc_harmonic.scan.planck.PlanckScan.pointing`) copies the same
+first repeat, so the pixels and psi are the same bits (docs/conventions.md, "Fast pointing").
 """
 from __future__ import annotations
 
@@ -101,19 +101,10 @@ class CircleSpec:
 def phase_repeat(scan: PlanckScan) -> int | None:
     """Samples m after which the sample phases repeat within every pointing period, or None.
 
-    Stepped axis, phases that do not repeat every spin, whole samples per period n_p, and the
-    smallest q >= 1 with m = q f_s T_spin a whole number (to 1e-9) dividing n_p at least twice:
-    9753 (q = 5) at 32.51 Hz and 1 h periods.
+    :attr:`~gsc_harmonic.scan.planck.PlanckScan.repeat_samples`: 9753 (q = 5 spins) at 32.51 Hz and
+    1 h periods.
     """
-    n_p = scan.samples_per_period
-    if scan.axis_motion != "stepped" or scan.phases_repeat or n_p is None:
-        return None
-    nu = scan.samples_per_spin_float
-    for q in range(1, int(n_p // nu) + 1):
-        m = round(q * nu)
-        if abs(q * nu - m) <= 1e-9 * q * nu:  # the first whole m; its multiples divide n_p only if m does
-            return int(m) if (n_p % m == 0 and n_p // m >= 2) else None
-    return None
+    return scan.repeat_samples
 
 
 def circle_spec(lmax: int, epsilon: float = CIRCLE_EPSILON, repeat: int | None = None) -> CircleSpec:

@@ -1,0 +1,177 @@
+"""Spin phases of a time line, and the fixed grid of pieces the fast pointing works in.
+
+The phase of sample k is omega_k = 2 pi r / nu, r = k mod nu, nu = f_s T_spin samples per spin
+(docs/conventions.md, "Line of sight and beam frames" and "Fast pointing").  The fast pointing of
+:class:`~gsc_harmonic.scan.planck.PlanckScan` needs cos(omega/2) and sin(omega/2) for every sample:
+
+* when nu is a whole number, from a table of one spin (:attr:`HalfPhase.table`);
+* otherwise piece by piece: samples B <= k < B + :data:`PIECE` with B a multiple of PIECE (a grid
+  fixed from sample 0, so that any split of a range gives the same bits) have half-phase
+  omega_B/2 + (k - B) pi / nu, whose cosine and sine follow from omega_B/2 and a cached table of
+  the steps by angle addition, with no sine or cosine per sample.
+
+Radians; samples are integers.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable, Iterator, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .quaternions import quaternion_to_pointing
+
+__all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "spin_phase", "tile_into"]
+
+#: samples per piece: the ~10 temporaries of a piece stay in cache (much faster than pieces of 2**17)
+PIECE = 1 << 14
+
+
+def pieces(lo: int, hi: int) -> Iterator[tuple[int, int]]:
+    """(a, b) sub-ranges of lo <= k < hi cut at the multiples of :data:`PIECE`."""
+    a = int(lo)
+    while a < hi:
+        b = min(int(hi), a - a % PIECE + PIECE)
+        yield a, b
+        a = b
+
+
+def run_each(work: Callable, items: Sequence, nthreads: int) -> None:
+    """``work(item)`` for every item, on ``nthreads`` threads when there is more than one item
+    (numpy ufuncs and ducc0 release the GIL)."""
+    if nthreads <= 1 or len(items) <= 1:
+        for item in items:
+            work(item)
+    else:
+        with ThreadPoolExecutor(max_workers=nthreads) as pool:
+            list(pool.map(work, items))
+
+
+def tile_into(ring: NDArray, j0: int, out: NDArray) -> None:
+    """Fill ``out`` (n, ...) with ``ring[(j0 + t) % len(ring)]``, t = 0 ... n - 1 (block copies)."""
+    nps, n = ring.shape[0], out.shape[0]
+    pos = 0
+    if j0:
+        pos = min(n, nps - j0)
+        out[:pos] = ring[j0:j0 + pos]
+    full = (n - pos) // nps
+    if full:
+        out[pos:pos + full * nps].reshape((full,) + ring.shape)[...] = ring
+        pos += full * nps
+    if pos < n:
+        out[pos:] = ring[:n - pos]
+
+
+def spin_phase(k: NDArray[np.int64], nu: float) -> NDArray[np.float64]:
+    """omega of samples k, radians in [0, 2 pi): 2 pi r / nu with r = k mod nu.
+
+    Parameters
+    ----------
+    k : array of int
+        Sample indices (>= 0, below 2**53).
+    nu : float
+        Samples per spin, f_s T_spin.
+
+    Exact integer arithmetic when nu is a whole number.  Otherwise r = (k - n nu_hi) - n nu_lo
+    with n = floor(k / nu) and nu = nu_hi + nu_lo split so that n nu_hi is exact (Veltkamp:
+    nu_hi keeps 26 bits, n < 2**27 spins): r errs by ~1e-16 nu, not by the ~1e-16 k / nu cycles
+    of mod(k / nu, 1) (2.9e-9 rad four years in at 32.5 Hz).
+    """
+    k = np.asarray(k, dtype=np.int64)
+    whole = round(nu)
+    if abs(nu - whole) <= 1e-9 * max(1.0, abs(nu)):
+        return (2.0 * np.pi / whole) * np.mod(k, whole)
+    split = 134217729.0 * nu  # 2**27 + 1
+    nu_hi = split - (split - nu)
+    kf = k.astype(np.float64)
+    n = np.floor(kf / nu)
+    r = kf - n * nu_hi
+    r -= n * (nu - nu_hi)
+    r = np.where(r < 0.0, r + nu, r)  # n off by one where k / nu rounds across a whole number
+    r = np.where(r >= nu, r - nu, r)
+    return (2.0 * np.pi / nu) * r
+
+
+class HalfPhase:
+    """cos(omega/2), sin(omega/2) of a time line's samples, and the held-axis pointing built on them.
+
+    Parameters
+    ----------
+    nu : float
+        Samples per spin, f_s T_spin (a table of one spin when it is a whole number).
+    """
+
+    def __init__(self, nu: float) -> None:
+        self.nu = float(nu)
+        whole = round(self.nu)
+        self.whole = int(whole) if abs(self.nu - whole) <= 1e-9 * max(1.0, abs(self.nu)) else None
+
+    @functools.cached_property
+    def table(self) -> tuple[NDArray, NDArray] | None:
+        """cos, sin of omega_j / 2 for the j < nu samples of a spin, or None when nu is not whole."""
+        if self.whole is None:
+            return None
+        half = 0.5 * spin_phase(np.arange(self.whole), self.nu)
+        return np.cos(half), np.sin(half)
+
+    @functools.cached_property
+    def steps(self) -> tuple[NDArray, NDArray]:
+        """cos(j pi / nu), sin(j pi / nu), j < PIECE: the half-phase steps within a piece."""
+        step = (np.pi / self.nu) * np.arange(PIECE)
+        return np.cos(step), np.sin(step)
+
+    def piece_start(self, lo: int, hi: int) -> tuple[int, float, float]:
+        """(B, cos(omega_B / 2), sin(omega_B / 2)) of the grid piece B <= lo < hi <= B + PIECE."""
+        start = lo - lo % PIECE
+        if hi > start + PIECE:
+            raise ValueError(f"HalfPhase: samples {lo}..{hi} cross a piece boundary (pieces of {PIECE})")
+        half = 0.5 * float(spin_phase(np.int64(start), self.nu))
+        return start, math.cos(half), math.sin(half)
+
+    def cos_sin(self, lo: int, hi: int) -> tuple[NDArray, NDArray]:
+        """cos(omega/2), sin(omega/2) of samples lo <= k < hi inside one grid piece (any range with a table)."""
+        tab = self.table
+        if tab is None:
+            start, ch, sh = self.piece_start(lo, hi)
+            cj, sj = (t[lo - start:hi - start] for t in self.steps)
+            c = cj * ch
+            c -= sj * sh
+            s = cj * sh
+            s += sj * ch
+            return c, s
+        nps = tab[0].size
+        j0 = lo % nps
+        reps = -(-(j0 + hi - lo) // nps)
+        return np.tile(tab[0], reps)[j0:j0 + hi - lo], np.tile(tab[1], reps)[j0:j0 + hi - lo]
+
+    @staticmethod
+    def fill(c: NDArray, s: NDArray, a: NDArray, b: NDArray, out: NDArray) -> None:
+        """ducc0 pointing (n, 3) of q = c A + s B, c and s (n,), A = a and B = b quaternions (4,)."""
+        comps = []
+        for j in range(4):
+            q = c * a[j]
+            q += s * b[j]
+            comps.append(q)
+        quaternion_to_pointing(*comps, out=out)
+
+    def fill_piece(self, lo: int, hi: int, a: NDArray, b: NDArray, out: NDArray) -> None:
+        """Pointing (hi - lo, 3) of samples lo <= k < hi inside one grid piece, axis held with (A, B) = (a, b).
+
+        Without a table, q = cos(omega/2) A + sin(omega/2) B with omega/2 = omega_B/2 + (k - B) pi / nu
+        is cos(.) A' + sin(.) B' in the step (k - B) pi / nu alone, with A' = c_B A + s_B B and
+        B' = c_B B - s_B A: two multiplications and an addition per component and sample.
+        """
+        if self.table is not None:
+            self.fill(*self.cos_sin(lo, hi), a, b, out)
+            return
+        start, ch, sh = self.piece_start(lo, hi)
+        cj, sj = (t[lo - start:hi - start] for t in self.steps)
+        self.fill(cj, sj, ch * a + sh * b, ch * b - sh * a, out)
+
+    def fill_samples(self, lo: int, hi: int, a: NDArray, b: NDArray, out: NDArray) -> None:
+        """:meth:`fill_piece` over any lo <= k < hi, piece by piece."""
+        for p0, p1 in pieces(lo, hi):
+            self.fill_piece(p0, p1, a, b, out[p0 - lo:p1 - lo])
