@@ -423,12 +423,17 @@ def test_four_polarized_detectors_ring_sets_equal_time_line_and_brute_force(engi
         read_iqu_maps(tmp_path / "intensity.h5")
 
 
-def test_four_polarized_detectors_on_a_time_line_that_does_not_repeat(engine, tmp_path):
-    # 82.2 samples per spin: every sample binned, detector by detector (no fold)
-    scan = PlanckScan(sample_rate=1.37, spin_period=60.0, pointing_period=600.0, mission_duration=3 * 600.0,
+@pytest.mark.parametrize("rate, fold", [(1.37, 2), (1.3711, None)])
+def test_four_polarized_detectors_on_a_time_line_that_does_not_repeat_every_spin(engine, tmp_path, rate, fold):
+    # 1.37 Hz: 82.2 samples per spin, whole after 5 spins (411 samples, twice per 822-sample period):
+    # the repeats are added before binning; 1.3711 Hz: 82.266 per spin, no repeat within a period:
+    # every sample binned, detector by detector.  Both against every brute-force sample binned alone
+    scan = PlanckScan(sample_rate=rate, spin_period=60.0, pointing_period=600.0, mission_duration=3 * 600.0,
                       detectors=LFI30)
+    opts = dict(write_tod=False, write_pointing=False, ring_set_reuse=False)
+    assert ChunkPlan.from_scan(scan, MissionConfig(**opts), NSIDE).fold_spins == fold
     res = _stream(engine, tmp_path / "m.h5", scan=scan,  # brute force; resampled circles: test_circle_resampling
-                  options=dict(write_tod=False, write_pointing=False, ring_set_reuse=False))
+                  options=opts)
     assert res.layout == "timeline" and res.pol is not None
     ref, ptg = _brute_force(engine, scan)
     pix = np.concatenate([pixel_of_pointing(ptg[d.name][:, 0], ptg[d.name][:, 1], NSIDE) for d in scan.detectors])

@@ -67,8 +67,9 @@ class ChunkPlan:
         Set with ring sets only.
     fold_spins : int or None
         A time line whose pointing repeats every spin: the maps add the spins of each
-        period before binning one circle (``maps.binning.bin_streams``' ``fold``); with
-        resampled circles whose phases repeat every ``circles.repeat`` samples, the repeats.
+        period before binning one circle (``maps.binning.bin_streams``' ``fold``); where the
+        phases repeat every q spins (``PlanckScan.repeat_samples``, a time line or resampled
+        circles that are not compact), the repeats.
     weight : int
         Times each binned sample counts (``spins_per_period`` for a ring set, the repeats
         of a period for compact resampled circles, else 1).
@@ -124,8 +125,12 @@ class ChunkPlan:
         compact = repeats is not None and not (options.write_tod or options.write_pointing)
         if not rings and scan.phases_repeat:  # PlanckScan.pointing copies each period's circle to its spins
             fold = int(scan.spins_per_period)
-        else:  # chunks hold whole periods, so whole repeats
-            fold = repeats if (repeats is not None and not compact) else None
+        elif scan.repeat_samples is not None and not compact:
+            # PlanckScan.pointing (and resampled circles) copy each period's first repeat to the
+            # others; chunks hold whole periods, so whole repeats
+            fold = int(scan.samples_per_period) // int(scan.repeat_samples)
+        else:
+            fold = None
         return cls(detectors=list(scan.detectors), nside=int(nside), npix=hp.nside2npix(int(nside)), rings=rings,
                    n_periods=n_periods, chunk_periods=cp, n_chunks=-(-n_periods // cp), n_samples=scan.n_samples,
                    samples_per_spin=scan.samples_per_spin if rings else None, spins_per_period=nspp,
