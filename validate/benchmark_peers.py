@@ -6,11 +6,24 @@ engine that cannot be imported is reported as such ("toast: not installed") and 
 
     python validate/benchmark_peers.py --json validate-out/benchmark_peers.json
     python validate/benchmark_peers.py --samples 9800000 --json validate-out/benchmark_peers.json
+    python validate/benchmark_peers.py --samples 200000 --ring-days 2 --repeat 1   # a quick check that it runs
 
 Engines (each in a fresh process, so that its peak resident memory is its own):
 
 * ``ours``: :class:`gsc_harmonic.convolve.harmonic.HarmonicEngine` with one region (the whole
-  reference pattern); its set-up includes the b_lk quadrature (reported apart).
+  reference pattern), handed the same b_lk array as the peers (``beam_alm=``): no quadrature, the
+  norm sqrt(4 pi) Re b_00 (docs/conventions.md #10).  The reference of every agreement.
+* ``ours_from_pattern``: the same engine computing the b_lk from the pattern itself (its set-up
+  includes the quadrature, reported apart): the engine as a run from a configuration uses it.
+* ``ours_rings``: the mission path (:func:`gsc_harmonic.pipeline.mission.stream_mission`, maps only,
+  ring-set reuse on) on the same scan, detector, region, b_lk (``beam_alm=``), sky and epsilon for
+  ``--ring-days`` days (default a year): one circle per pointing period is interpolated and binned
+  with its weight.  Its rate is the mission's samples per detector / (engine set-up + stream).
+  For comparison every other engine is EXTRAPOLATED to the same number of samples N from its
+  measured run: set-up + N / (its interpolation rate), which leaves out the pointing generation
+  and memory of N samples that a peer would also need, so the peers' extrapolated rates are upper
+  bounds.  Its agreement with ``ours``: the ring-set time line of a second, short mission with TOD
+  (the periods covering ``--samples``), expanded by ``read_signal``, against ``ours`` sample by sample.
 * ``ducc0``: bare ``ducc0.totalconvolve.Interpolator`` + ``interpol`` on the same a_lm and b_lk.
 * ``toast``: TOAST 3 ``SimTotalconvolve`` on a one-detector satellite observation whose boresight
   quaternions are our beam frames, in a thin subclass that wraps phi into [0, 2 pi) (TOAST hands
@@ -57,7 +70,13 @@ from gsc_harmonic.io.atomic import write_json
 
 PEERS = {"toast": "toast", "toast_fwhm4": "toast", "litebird_sim": "litebird_sim",
          "litebird_sim_e2g": "litebird_sim"}
-ALL_ENGINES = ("ours", "ducc0", "toast", "toast_fwhm4", "litebird_sim", "litebird_sim_e2g")
+ALL_ENGINES = ("ours", "ours_from_pattern", "ours_rings", "ducc0", "toast", "toast_fwhm4", "litebird_sim",
+               "litebird_sim_e2g")
+#: the engines measured on all ``--samples`` that are extrapolated to the ring-set mission's N samples
+EXTRAPOLATED = ("ours", "ours_from_pattern", "ducc0", "toast", "litebird_sim")
+#: the peers among them (the target: ours_rings >= the fastest of these)
+FULL_PEERS = ("ducc0", "toast", "litebird_sim")
+DAY_S = 86400.0
 
 
 def rss_mib(field: str = "VmHWM") -> float:
@@ -163,35 +182,100 @@ def _load(work: Path, small: bool = False) -> tuple:
 
 # --------------------------------------------------------------------------- engines (child processes)
 
-def engine_ours(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, repeat: int) -> dict:
-    """HarmonicEngine with the whole pattern as one region; also G at psi + pi (untimed, for TOAST)."""
+def engine_ours(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, repeat: int,
+                from_pattern: bool = False) -> dict:
+    """HarmonicEngine, the whole pattern as one region, handed the peers' b_lk (or, ``from_pattern``,
+    computing them); the given-b_lk run also saves G at psi + pi (untimed, for TOAST)."""
     from gsc_harmonic.beams.reference import ReferencePattern
     from gsc_harmonic.beams.regions import split_regions
     from gsc_harmonic.convolve.harmonic import HarmonicEngine, HarmonicSettings
     from gsc_harmonic.sky.base import Sky
 
-    sky_alm, _, ptg = _load(work)
+    sky_alm, blm, ptg = _load(work)
     sky = Sky(alm=sky_alm, name="galaxy30")
     region = split_regions(ReferencePattern(), (), names=["full"])
     st = HarmonicSettings(lmax=lmax, kmax=kmax, epsilon=eps, precision="float64", nthreads=nthreads)
+    given = None if from_pattern else {"full": blm}
     base = rss_mib("VmRSS")
     setup, interp, blk = [], [], []
     for _ in range(repeat):
         eng = None
         t0 = time.perf_counter()
-        eng = HarmonicEngine(sky, region, st, npoints=ptg.shape[0])
+        eng = HarmonicEngine(sky, region, st, npoints=ptg.shape[0], beam_alm=given)
         setup.append(time.perf_counter() - t0)
         blk.append(eng.timings["full/beam_alm_s"])
         t0 = time.perf_counter()
         g = eng.convolve_pointing(ptg)["full"]
         interp.append(time.perf_counter() - t0)
     peak = rss_mib()
-    shifted = ptg.copy()
-    shifted[:, 2] += np.pi
-    np.save(work / "out_ours.npy", g)
-    np.save(work / "out_ours_psi_pi.npy", eng.convolve_pointing(shifted, check=False)["full"])
+    if from_pattern:
+        np.save(work / "out_ours_from_pattern.npy", g)
+    else:
+        shifted = ptg.copy()
+        shifted[:, 2] += np.pi
+        np.save(work / "out_ours.npy", g)
+        np.save(work / "out_ours_psi_pi.npy", eng.convolve_pointing(shifted, check=False)["full"])
     return {"status": "ok", "setup_s": best(setup), "interpol_s": best(interp), "beam_alm_s": best(blk),
+                "b_lk": "computed from the pattern" if from_pattern else "given (the peers' array)",
                 "peak_rss_mib": peak, "added_rss_mib": peak - base, "norm": eng.norm}
+
+
+def engine_ours_rings(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, repeat: int,
+                      days: float, n_check: int) -> dict:
+    """stream_mission, maps only, ring sets, ``days`` of the first detector with the peers' b_lk; then
+    the ring-set TOD of the periods covering the first ``n_check`` samples (a second, untimed mission)."""
+    from dataclasses import replace
+
+    from gsc_harmonic.beams.reference import ReferencePattern
+    from gsc_harmonic.beams.regions import split_regions
+    from gsc_harmonic.config import MissionConfig
+    from gsc_harmonic.convolve.harmonic import HarmonicEngine, HarmonicSettings
+    from gsc_harmonic.pipeline.mission import (
+        mission_npoints,
+        read_signal,
+        stream_mission,
+    )
+    from gsc_harmonic.scan.planck import PlanckScan
+    from gsc_harmonic.sky.base import Sky
+
+    sky_alm, blm = np.load(work / "sky.npy"), np.load(work / "blm.npy")
+    sky = Sky(alm=sky_alm, name="galaxy30")
+    region = split_regions(ReferencePattern(), (), names=["full"])
+    st = HarmonicSettings(lmax=lmax, kmax=kmax, epsilon=eps, precision="float64", nthreads=nthreads)
+    full = PlanckScan()
+    det = full.detectors[0]
+    scan = replace(full, mission_duration=float(days) * DAY_S, detectors=(det,))
+    if not scan.phases_repeat:
+        raise ValueError(f"PlanckScan default: phases do not repeat (samples per spin {scan.samples_per_spin_float})")
+    hint = mission_npoints(scan, True)
+    opts = MissionConfig(ring_set_reuse=True, write_tod=False)
+    base = rss_mib("VmRSS")
+    setup, stream, stages = [], [], []
+    for _ in range(repeat):
+        eng = res = None
+        t0 = time.perf_counter()
+        eng = HarmonicEngine(sky, region, st, npoints=hint, beam_alm={"full": blm})
+        setup.append(time.perf_counter() - t0)
+        res = stream_mission(scan, eng, work / "rings.h5", options=opts, progress=False, nthreads=nthreads)
+        stream.append(res.timings["total_s"])
+        stages.append({k: res.timings[k] for k in ("pointing_s", "interpol_s", "maps_s", "write_s", "commit_s")})
+    peak = rss_mib()
+    if res.layout != "ring_set" or not res.complete:
+        raise RuntimeError(f"ring-set mission: layout {res.layout!r}, complete {res.complete}")
+    # agreement: the first periods again, with their ring-set TOD (float64), the same engine
+    periods = min(scan.n_periods, -(-int(n_check) // int(scan.samples_per_period)))
+    chk = replace(scan, mission_duration=periods * scan.pointing_period)
+    stream_mission(chk, eng, work / "rings_check.h5", progress=False, nthreads=nthreads,
+                   options=MissionConfig(ring_set_reuse=True, write_tod=True, tod_precision="float64"))
+    m = min(int(n_check), chk.n_samples)
+    np.save(work / "out_ours_rings.npy", read_signal(work / "rings_check.h5", det.name, "full", 0, m))
+    n = res.samples // len(res.detectors)
+    i = int(np.argmin(stream))
+    return {"status": "ok", "days": float(days), "detector": det.name, "n_samples": int(n),
+                "computed_samples": int(res.computed_samples), "layout": res.layout, "npoints_hint": int(hint),
+                "setup_s": best(setup), "stream_s": best(stream), "stream_stages_s": stages[i],
+                "samples_per_s": n / (best(setup) + best(stream)), "peak_rss_mib": peak,
+                "added_rss_mib": peak - base, "norm": eng.norm, "check_periods": int(periods)}
 
 
 def engine_ducc0(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, repeat: int) -> dict:
@@ -352,6 +436,12 @@ def agreement(work: Path, norm: float, engines: dict) -> dict:
         f = work / f"out_{name}.npy"
         if name == "ours" or e.get("status") != "ok" or not f.exists():
             continue
+        if name in ("ours_rings", "ours_from_pattern"):  # already G (the ring sets: their time line expanded)
+            g = np.load(f)
+            what = ("ring-set time line (read_signal) of the first periods" if name == "ours_rings"
+                    else "G with the b_lk and norm from the pattern's own quadrature")
+            out[name] = {"mapping": f"{what}, as it is", "max_rel": rel(g, ours[: g.size]), "n_samples": int(g.size)}
+            continue
         g = np.load(f) / norm
         ref, ref_pi = ours[: g.size], ours_pi[: g.size]
         if name.startswith("toast"):
@@ -362,8 +452,34 @@ def agreement(work: Path, norm: float, engines: dict) -> dict:
     return out
 
 
+def extrapolate(engines: dict, n_measured: int) -> dict:
+    """Every engine of :data:`EXTRAPOLATED` at the ring-set mission's N: set-up + N / interpolation rate."""
+    rings = engines.get("ours_rings", {})
+    if rings.get("status") != "ok":
+        return {}
+    n = int(rings["n_samples"])
+    rows = {}
+    for name in EXTRAPOLATED:
+        e = engines.get(name, {})
+        if e.get("status") != "ok":
+            continue
+        ns = int(e.get("n_samples", n_measured))
+        t = e["setup_s"] + e["interpol_s"] * n / ns
+        rows[name] = {"EXTRAPOLATED_s": t, "EXTRAPOLATED_samples_per_s": n / t, "measured_samples": ns}
+    out = {"n_samples": n, "days": rings["days"], "ours_rings_samples_per_s": rings["samples_per_s"],
+           "method": "EXTRAPOLATED from the --samples run: set-up + N x (interpolation s / measured samples); "
+                     "pointing generation and the memory of N samples left out (upper bounds on the peers' "
+                     "rates); ours_rings measured, not extrapolated", "engines": rows}
+    peers = [k for k in FULL_PEERS if k in rows]
+    if peers:
+        fastest = max(peers, key=lambda k: rows[k]["EXTRAPOLATED_samples_per_s"])
+        out["fastest_peer"] = fastest
+        out["ratio_ours_rings_to_fastest_peer"] = rings["samples_per_s"] / rows[fastest]["EXTRAPOLATED_samples_per_s"]
+    return out
+
+
 def print_table(res: dict) -> None:
-    """The results table (docs/performance.md, the peers)."""
+    """The results table (docs/performance.md, the peers), then the ring-set mission against the others at its N."""
     n = res["inputs"]["n_samples"]
     print(f"{'engine':<18}{'set-up s':>10}{'interp s':>10}{'interp Ms/s':>12}{'total Ms/s':>12}"
           f"{'added RSS MiB':>15}{'max|d|/peak':>13}")
@@ -372,11 +488,31 @@ def print_table(res: dict) -> None:
         if e.get("status") != "ok":
             print(f"{name:<18}{e.get('status')}")
             continue
+        if name == "ours_rings":
+            continue
         ns = e.get("n_samples", n)
         total = e.get("operator_s", e["setup_s"] + e["interpol_s"])
         a = agree.get("max_rel")
         print(f"{name:<18}{e['setup_s']:>10.2f}{e['interpol_s']:>10.2f}{ns / e['interpol_s'] / 1e6:>12.2f}"
               f"{ns / total / 1e6:>12.2f}{e['added_rss_mib']:>15.0f}{'' if a is None else f'{a:.1e}':>13}")
+    ext, rings = res.get("extrapolated", {}), res["engines"].get("ours_rings", {})
+    if not ext:
+        return
+    a = res["agreement"].get("ours_rings", {})
+    print(f"\nat N = {ext['n_samples']:.4g} samples ({ext['days']:g} days, one detector): ours_rings MEASURED, "
+          "the others EXTRAPOLATED (set-up + N / interpolation rate)")
+    print(f"{'engine':<18}{'set-up s':>10}{'N-run s':>10}{'total Ms/s':>12}{'added RSS MiB':>15}{'max|d|/peak':>13}")
+    agree = "" if a.get("max_rel") is None else f"{a['max_rel']:.1e}"
+    print(f"{'ours_rings':<18}{rings['setup_s']:>10.2f}{rings['stream_s']:>10.2f}"
+          f"{rings['samples_per_s'] / 1e6:>12.2f}{rings['added_rss_mib']:>15.0f}{agree:>13}  measured, "
+          f"{rings['computed_samples']:.3g} pointings interpolated")
+    for name, r in ext["engines"].items():
+        e = res["engines"][name]
+        print(f"{name:<18}{e['setup_s']:>10.2f}{r['EXTRAPOLATED_s'] - e['setup_s']:>10.1f}"
+              f"{r['EXTRAPOLATED_samples_per_s'] / 1e6:>12.2f}{'':>15}{'':>13}  EXTRAPOLATED")
+    if "fastest_peer" in ext:
+        print(f"ours_rings / fastest peer ({ext['fastest_peer']}, EXTRAPOLATED): "
+              f"{ext['ratio_ours_rings_to_fastest_peer']:.1f}")
 
 
 def main() -> None:
@@ -388,6 +524,7 @@ def main() -> None:
     ap.add_argument("--epsilon", type=float, default=1e-5)
     ap.add_argument("--nthreads", type=int, default=0, help="threads of every engine (0: all cores)")
     ap.add_argument("--repeat", type=int, default=3, help="timings are the fastest of this many")
+    ap.add_argument("--ring-days", type=float, default=365.25, help="days of the ours_rings mission (default a year)")
     ap.add_argument("--engines", default=",".join(ALL_ENGINES), help="comma-separated subset of " + ",".join(ALL_ENGINES))
     ap.add_argument("--workdir", type=Path, default=None, help="inputs and outputs (default: a temporary directory)")
     ap.add_argument("--label", default="", help="a note stored with the results, e.g. 'shared machine, provisional'")
@@ -408,6 +545,8 @@ def main() -> None:
                   prepare_s=time.perf_counter() - t0, sky="galaxy30 (nside 128, smoothed 1.2 deg)")
     common = (work, args.lmax, args.kmax, args.epsilon, nthreads)
     runs = {"ours": (engine_ours, common + (args.repeat,)), "ducc0": (engine_ducc0, common + (args.repeat,)),
+            "ours_from_pattern": (engine_ours, common + (args.repeat, True)),
+            "ours_rings": (engine_ours_rings, common + (args.repeat, args.ring_days, args.samples)),
             "toast": (engine_toast, common + (args.repeat,)),
             "toast_fwhm4": (engine_toast, common + (1, 4.0, True)),
             "litebird_sim": (engine_litebird, common + (args.repeat,)),
@@ -423,7 +562,10 @@ def main() -> None:
         print(f"{name}: {engines[name].get('status')}", flush=True)
     res = {"benchmark": "peers", "date": datetime.datetime.now().isoformat(timespec="seconds"), "label": args.label,
                "machine": machine_info(), "command": " ".join([Path(sys.executable).name] + sys.argv),
-               "inputs": inputs, "engines": engines, "agreement": agreement(work, inputs["norm"], engines)}
+               "inputs": inputs, "engines": engines, "agreement": agreement(work, inputs["norm"], engines),
+               "extrapolated": extrapolate(engines, args.samples)}
+    if engines["ours"].get("status") == "ok":
+        inputs["ours_norm_rel_to_quadrature"] = engines["ours"]["norm"] / inputs["norm"] - 1.0
     print_table(res)
     for name, a in res["agreement"].items():
         extra = f", unmapped {a['unmapped_max_rel']:.2e}" if "unmapped_max_rel" in a else ""

@@ -12,6 +12,13 @@ is the ducc0 Euler triple (theta, phi, psi) of its beam frame
 the division done once, on the sky a_lm handed to the interpolator (G is linear
 in them), so that ducc0's output is G_r itself.
 
+A caller that already has a region's b_lk (e.g. saved from an earlier
+``region_beam_alm``, or the same array handed to another code) passes them as
+``beam_alm``: the quadrature is skipped and the region's integral is taken from
+the monopole, integral_r J dOmega = sqrt(4 pi) Re b_00 (docs/conventions.md #10:
+Y_00 = 1 / sqrt(4 pi) on any region), so that the norm is the one the quadrature
+would give to round-off.
+
 Polarization (docs/conventions.md, polarized signal): when both the sky and a region
 are polarized (:attr:`Sky.polarized`, :attr:`Region.polarized`) that region's
 interpolator has three components, the sky's T, E, B a_lm (:meth:`Sky.alm_teb`,
@@ -36,8 +43,9 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from itertools import pairwise
 
 import ducc0
 import numpy as np
@@ -50,7 +58,7 @@ from ..sky.base import Sky
 
 log = logging.getLogger(__name__)
 
-__all__ = ["HarmonicSettings", "HarmonicEngine", "interpolator_memory_bytes"]
+__all__ = ["HarmonicEngine", "HarmonicSettings", "interpolator_memory_bytes"]
 
 
 @dataclass(frozen=True)
@@ -159,11 +167,24 @@ class HarmonicEngine:
         Performance).
     npoints : int, optional
         Expected total number of samples (a performance hint for ducc0).
+    beam_alm : mapping of str to numpy.ndarray, optional
+        Precomputed b_lk per region name, exactly what
+        :func:`gsc_harmonic.beams.expand.region_beam_alm` returns for that region at its
+        settings' (lmax, kmax): complex, units of J x sr, healpy layout with mmax = kmax,
+        shape (nalm,) for a one-component region, (3, nalm) = T, E, B for a polarized
+        region of a polarized sky (nalm = (kmax + 1)(lmax + 1) - kmax (kmax + 1) / 2).
+        For a region named here the quadrature is skipped (``timings["<region>/beam_alm_s"]``
+        = 0.0) and its integral (J x sr, the default ``norm``'s part) is
+        sqrt(4 pi) Re b_00 of the T (or only) component, docs/conventions.md #10; the
+        other regions' b_lk are computed.  An unknown region name, another shape, a
+        non-complex dtype, a NaN or inf, or an integral <= 0 raises ``ValueError`` (naming
+        the region, the field and the value); a ``beam_alm`` that is not a mapping ``TypeError``.
     """
 
     def __init__(self, sky: Sky, regions: Sequence[Region],
                  settings: HarmonicSettings | Sequence[HarmonicSettings] | Mapping[str, HarmonicSettings],
-                 *, norm: float | None = None, chunk: int = 4_000_000, npoints: int | None = None):
+                 *, norm: float | None = None, chunk: int = 4_000_000, npoints: int | None = None,
+                 beam_alm: Mapping[str, NDArray[np.complexfloating]] | None = None):
         self.sky = sky
         self.regions = list(regions)
         if isinstance(settings, HarmonicSettings):
@@ -186,8 +207,15 @@ class HarmonicEngine:
         self._dtype: dict[str, type] = {}
         #: components of each region's interpolator: 3 (T, E, B) where sky and region are polarized, else 1
         self.ncomp: dict[str, int] = {r.name: 3 if (sky.polarized and r.polarized) else 1 for r in self.regions}
-        beams = {}
+        beams = _given_beam_alm(beam_alm, self.regions, self.settings, self.ncomp)
         for region, st in zip(self.regions, self.settings):  # b_lk first: the default norm needs every integral
+            if region.name in beams:
+                self.integrals[region.name] = _integral_from_monopole(region.name, beams[region.name])
+                self.timings[f"{region.name}/beam_alm_s"] = 0.0
+                log.info("HarmonicEngine: region %s: b_lk given (lmax=%d, kmax=%d), quadrature skipped; "
+                         "integral sqrt(4 pi) Re b_00 = %.6e", region.name, st.lmax, st.kmax,
+                         self.integrals[region.name])
+                continue
             t0 = time.perf_counter()
             if self.ncomp[region.name] == 3:
                 if st.kmax < 2:
@@ -221,15 +249,15 @@ class HarmonicEngine:
         if self.ncomp[region.name] == 3:  # T, E, B of sky and beam; separate=False adds them: d_r itself
             sky_in = (self.sky.alm_teb(st.lmax) / self.norm).astype(cdt)
             beam_in = np.asarray(blm).astype(cdt)
-            nalm = (st.kmax + 1) * (st.lmax + 1) - st.kmax * (st.kmax + 1) // 2  # healpy layout, mmax = kmax
+            nalm = _nalm(int(st.lmax), int(st.kmax))  # healpy layout, mmax = kmax
             if beam_in.shape != (3, nalm):
                 raise ValueError(f"HarmonicEngine: region {region.name!r}: polarized beam a_lm have shape "
                                  f"{beam_in.shape}, expected (3, {nalm})")
         else:
             slm = self.sky.alm(st.lmax) / self.norm  # G_r = sum s_lm b_lk D / N: ducc0 returns G_r itself
             sky_in, beam_in = slm.astype(cdt)[None, :], blm.astype(cdt)[None, :]
-        kw = dict(sky=sky_in, beam=beam_in, separate=False,
-                  lmax=int(st.lmax), kmax=int(st.kmax), epsilon=float(st.epsilon), nthreads=nthreads)
+        kw = {"sky": sky_in, "beam": beam_in, "separate": False, "lmax": int(st.lmax), "kmax": int(st.kmax),
+              "epsilon": float(st.epsilon), "nthreads": nthreads}
         if self.npoints is not None:
             kw["npoints"] = max(self.npoints, 1)
         self._interp[region.name] = cls(**kw)
@@ -287,7 +315,7 @@ class HarmonicEngine:
                     bar.update(n)
             else:
                 res = np.empty(n, dtype=np.float64)
-                for a, b in zip(bounds[:-1], bounds[1:]):
+                for a, b in pairwise(bounds):
                     res[a:b] = interp.interpol(np.ascontiguousarray(flat[a:b], dtype=dt))[0]
                     if bar is not None:
                         bar.update(b - a)
@@ -297,6 +325,58 @@ class HarmonicEngine:
         if bar is not None:
             bar.close()
         return out
+
+
+def _nalm(lmax: int, kmax: int) -> int:
+    """Size of a healpy a_lm array with mmax = kmax."""
+    return (kmax + 1) * (lmax + 1) - kmax * (kmax + 1) // 2
+
+
+def _given_beam_alm(beam_alm: Mapping[str, NDArray] | None, regions: Sequence[Region],
+                    settings: Sequence[HarmonicSettings],
+                    ncomp: Mapping[str, int]) -> dict[str, NDArray[np.complex128]]:
+    """The caller's b_lk per region name, checked (names, shape, dtype, finiteness) and as complex128."""
+    if beam_alm is None:
+        return {}
+    if not isinstance(beam_alm, Mapping):
+        raise TypeError(f"HarmonicEngine: beam_alm must be a mapping region name -> b_lk, got "
+                        f"{type(beam_alm).__name__}")
+    names = [r.name for r in regions]
+    unknown = [k for k in beam_alm if k not in names]
+    if unknown:
+        raise ValueError(f"HarmonicEngine: beam_alm: unknown region names {unknown} (regions: {names})")
+    out = {}
+    for region, st in zip(regions, settings):
+        if region.name not in beam_alm:
+            continue
+        field = f"beam_alm[{region.name!r}]"
+        arr = np.asarray(beam_alm[region.name])
+        if arr.dtype.kind != "c":
+            raise ValueError(f"HarmonicEngine: {field}: dtype {arr.dtype} is not complex (b_lk are complex, "
+                             "as region_beam_alm returns them)")
+        nalm = _nalm(int(st.lmax), int(st.kmax))
+        expected = (3, nalm) if ncomp[region.name] == 3 else (nalm,)
+        if arr.shape != expected:
+            what = "T, E, B of a polarized region of a polarized sky" if len(expected) == 2 else "one component"
+            raise ValueError(f"HarmonicEngine: {field}: shape {arr.shape}, expected {expected} ({what}, healpy "
+                             f"layout lmax={st.lmax}, mmax=kmax={st.kmax})")
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            first = tuple(int(i) for i in np.argwhere(bad)[0])
+            raise ValueError(f"HarmonicEngine: {field}: {int(bad.sum())} non-finite values, the first "
+                             f"{complex(arr[first])!r} at index {first}")
+        out[region.name] = np.ascontiguousarray(arr, dtype=np.complex128)
+    return out
+
+
+def _integral_from_monopole(name: str, blm: NDArray[np.complex128]) -> float:
+    """integral_r J dOmega = sqrt(4 pi) Re b_00 of the T (or only) component (docs/conventions.md #10), > 0."""
+    b00 = complex(blm.reshape(-1, blm.shape[-1])[0, 0])
+    integral = float(np.sqrt(4.0 * np.pi) * b00.real)
+    if not integral > 0:
+        raise ValueError(f"HarmonicEngine: beam_alm[{name!r}]: b_00 = {b00!r} gives the region's integral "
+                         f"sqrt(4 pi) Re b_00 = {integral!r}, which must be > 0")
+    return integral
 
 
 def _covers_sphere(regions: Sequence[Region]) -> bool:
