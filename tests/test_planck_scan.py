@@ -251,6 +251,19 @@ def test_circle_copied_to_each_spin_equals_every_sample_computed(monkeypatch):
     assert np.all(np.abs(copied[:, 2]) <= np.pi)
 
 
+def test_ring_pointing_is_the_time_line_circle_bit_for_bit():
+    # 300 samples per spin, 10 spins per 600 s period, 120 periods: ring_pointing computes blocks of
+    # 2**14 // 300 = 54 periods at once (54 + 54 + 12); each row must be every spin of its period
+    scan = _small(sample_rate=5.0, mission_duration=120 * 600.0)
+    det = scan.detectors[1]
+    rings = scan.ring_pointing(np.arange(scan.n_periods), det)
+    line = scan.pointing(0, scan.n_samples, det).reshape(scan.n_periods, 10, 300, 3)
+    assert rings.shape == (120, 300, 3)
+    for spin in (0, 9):
+        assert np.array_equal(rings, line[:, spin])
+    assert np.array_equal(scan.ring_pointing([119, 3], det), rings[[119, 3]])
+
+
 def test_phases_repeating_every_few_spins_are_copied():
     # 1.37 Hz and 60 s spins: 82.2 samples per spin, whole again after q = 5 spins (m = 411), and
     # 822 samples per 600 s period = 2 repeats: pointing() computes each period's first 411 samples

@@ -204,6 +204,10 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     med = lambda key: float(np.median([r[key] for r in runs]))
     out["ratio_maps_only_median"] = med("ratio_maps_only")
     out["ratio_tod_float32_median"] = med("ratio_tod_float32")
+    # fastest of the repeats of each (the machine's load only ever slows a run down)
+    fastest_bare = min(r["bare_s"] for r in runs)
+    out["ratio_maps_only_fastest"] = fastest_bare / min(r["maps_only"]["total_s"] for r in runs)
+    out["ratio_tod_float32_fastest"] = fastest_bare / min(r["tod_float32"]["total_s"] for r in runs)
     out["bare_samples_per_s_median"] = scan.n_samples / med("bare_s")
     out["maps_only_samples_per_s_median"] = scan.n_samples / float(np.median([r["maps_only"]["total_s"] for r in runs]))
     out["tod_float32_samples_per_s_median"] = scan.n_samples / float(
@@ -232,6 +236,8 @@ def main() -> None:
                     choices=["ratio", "year_off", "year_on", "threads", "length"])
     ap.add_argument("--days", type=float, default=YEAR_DAYS, help="mission length of the reuse-off runs (days)")
     ap.add_argument("--days-on", type=float, default=YEAR_DAYS, help="mission length of the reuse-on run (days)")
+    ap.add_argument("--chunk-on", type=int, nargs="+", default=[24],
+                    help="mission.chunk_periods of the reuse-on runs, one run each (e.g. 24 256)")
     ap.add_argument("--tod", nargs="+", default=["none", "float32"], choices=["none", "float32", "float64"],
                     help="TOD modes of the reuse-off runs ('none' = maps only)")
     ap.add_argument("--compression", default="auto", choices=["auto", "gzip", "lzf", "none"], help="TOD filter")
@@ -285,17 +291,22 @@ def main() -> None:
                   f"(3 regions) {r['bare_samples_per_s_median'] / 1e6:.2f} M/s; mission maps-only "
                   f"{r['maps_only_samples_per_s_median'] / 1e6:.2f} M/s (ratio {r['ratio_maps_only_median']:.2f}), "
                   f"with float32 TOD {r['tod_float32_samples_per_s_median'] / 1e6:.2f} M/s "
-                  f"(ratio {r['ratio_tod_float32_median']:.2f}); pointing alone "
+                  f"(ratio {r['ratio_tod_float32_median']:.2f}); fastest of each: ratio "
+                  f"{r['ratio_maps_only_fastest']:.2f} maps only, {r['ratio_tod_float32_fastest']:.2f} with TOD; "
+                  f"pointing alone "
                   f"{r['pointing_only_samples_per_s'] / 1e6:.1f} M/s", flush=True)
         if "year_on" in args.only:
-            r = _run_fresh(dict(days=args.days_on, reuse=True, tod="float64", out=str(tmp / "year_on"),
-                                settings=SETTINGS, hint_days=YEAR_DAYS, compression=args.compression))
-            r.update(_extrapolate(r, args.days_on))
-            report["year_on"] = r
-            save()
-            print(f"[reuse on, {args.days_on} d] wall {r['wall_s']:.1f} s (set-up {r['setup_s']:.1f} s, stream "
-                  f"{r['stream_s']:.1f} s), {r['samples']:.4g} samples ({r['computed_samples']:.3g} computed), "
-                  f"peak RSS {r['peak_rss_gib']:.2f} GiB, output {r['output_bytes'] / 2**20:.0f} MiB", flush=True)
+            for chunk in args.chunk_on:
+                r = _run_fresh(dict(days=args.days_on, reuse=True, tod="float64", out=str(tmp / f"year_on_{chunk}"),
+                                    settings=SETTINGS, hint_days=YEAR_DAYS, compression=args.compression,
+                                    chunk=chunk))
+                r.update(_extrapolate(r, args.days_on))
+                report["year_on" if chunk == args.chunk_on[0] else f"year_on_chunk_{chunk}"] = r
+                save()
+                print(f"[reuse on, {args.days_on} d, chunk_periods {chunk}] wall {r['wall_s']:.1f} s (set-up "
+                      f"{r['setup_s']:.1f} s, stream {r['stream_s']:.1f} s), {r['samples']:.4g} samples "
+                      f"({r['computed_samples']:.3g} computed), peak RSS {r['peak_rss_gib']:.2f} GiB, output "
+                      f"{r['output_bytes'] / 2**20:.0f} MiB", flush=True)
         if "year_off" in args.only:
             for tod in args.tod:
                 r = _run_fresh(dict(days=args.days, reuse=False, tod=tod, out=str(tmp / f"year_off_{tod}"),

@@ -15,9 +15,14 @@ Engines (each in a fresh process, so that its peak resident memory is its own):
   norm sqrt(4 pi) Re b_00 (docs/conventions.md #10).  The reference of every agreement.
 * ``ours_from_pattern``: the same engine computing the b_lk from the pattern itself (its set-up
   includes the quadrature, reported apart): the engine as a run from a configuration uses it.
+* ``ours_long_hint``: ``ours`` with the ``npoints`` hint of the ring-set mission's N samples instead of
+  ``--samples`` (ducc0 then builds the larger cube that a time line of N samples pays off, as the
+  peers' interpolators, which get no hint, do): what the time line of N samples costs us.
 * ``ours_rings``: the mission path (:func:`gsc_harmonic.pipeline.mission.stream_mission`, maps only,
   ring-set reuse on) on the same scan, detector, region, b_lk (``beam_alm=``), sky and epsilon for
-  ``--ring-days`` days (default a year): one circle per pointing period is interpolated and binned
+  ``--ring-days`` days (default a year), ``mission.chunk_periods`` = ``--ring-chunk-periods`` (256: a
+  ring-set chunk of 24 periods is only 46800 samples per interpolation call, docs/mission.md): one circle
+  per pointing period is interpolated and binned
   with its weight.  Its rate is the mission's samples per detector / (engine set-up + stream).
   For comparison every other engine is EXTRAPOLATED to the same number of samples N from its
   measured run: set-up + N / (its interpolation rate), which leaves out the pointing generation
@@ -70,10 +75,10 @@ from gsc_harmonic.io.atomic import write_json
 
 PEERS = {"toast": "toast", "toast_fwhm4": "toast", "litebird_sim": "litebird_sim",
          "litebird_sim_e2g": "litebird_sim"}
-ALL_ENGINES = ("ours", "ours_from_pattern", "ours_rings", "ducc0", "toast", "toast_fwhm4", "litebird_sim",
+ALL_ENGINES = ("ours", "ours_from_pattern", "ours_long_hint", "ours_rings", "ducc0", "toast", "toast_fwhm4", "litebird_sim",
                "litebird_sim_e2g")
 #: the engines measured on all ``--samples`` that are extrapolated to the ring-set mission's N samples
-EXTRAPOLATED = ("ours", "ours_from_pattern", "ducc0", "toast", "litebird_sim")
+EXTRAPOLATED = ("ours", "ours_from_pattern", "ours_long_hint", "ducc0", "toast", "litebird_sim")
 #: the peers among them (the target: ours_rings >= the fastest of these)
 FULL_PEERS = ("ducc0", "toast", "litebird_sim")
 DAY_S = 86400.0
@@ -183,9 +188,10 @@ def _load(work: Path, small: bool = False) -> tuple:
 # --------------------------------------------------------------------------- engines (child processes)
 
 def engine_ours(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, repeat: int,
-                from_pattern: bool = False) -> dict:
+                from_pattern: bool = False, hint: int | None = None) -> dict:
     """HarmonicEngine, the whole pattern as one region, handed the peers' b_lk (or, ``from_pattern``,
-    computing them); the given-b_lk run also saves G at psi + pi (untimed, for TOAST)."""
+    computing them); the given-b_lk run also saves G at psi + pi (untimed, for TOAST).  ``hint``: the
+    ``npoints`` hint (default the samples interpolated here; ``ours_long_hint``: the ring-set mission's N)."""
     from gsc_harmonic.beams.reference import ReferencePattern
     from gsc_harmonic.beams.regions import split_regions
     from gsc_harmonic.convolve.harmonic import HarmonicEngine, HarmonicSettings
@@ -201,7 +207,7 @@ def engine_ours(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, rep
     for _ in range(repeat):
         eng = None
         t0 = time.perf_counter()
-        eng = HarmonicEngine(sky, region, st, npoints=ptg.shape[0], beam_alm=given)
+        eng = HarmonicEngine(sky, region, st, npoints=hint or ptg.shape[0], beam_alm=given)
         setup.append(time.perf_counter() - t0)
         blk.append(eng.timings["full/beam_alm_s"])
         t0 = time.perf_counter()
@@ -210,6 +216,8 @@ def engine_ours(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, rep
     peak = rss_mib()
     if from_pattern:
         np.save(work / "out_ours_from_pattern.npy", g)
+    elif hint:
+        np.save(work / "out_ours_long_hint.npy", g)
     else:
         shifted = ptg.copy()
         shifted[:, 2] += np.pi
@@ -217,11 +225,21 @@ def engine_ours(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, rep
         np.save(work / "out_ours_psi_pi.npy", eng.convolve_pointing(shifted, check=False)["full"])
     return {"status": "ok", "setup_s": best(setup), "interpol_s": best(interp), "beam_alm_s": best(blk),
                 "b_lk": "computed from the pattern" if from_pattern else "given (the peers' array)",
+                "npoints_hint": int(hint or ptg.shape[0]),
                 "peak_rss_mib": peak, "added_rss_mib": peak - base, "norm": eng.norm}
 
 
+def ring_samples(days: float) -> int:
+    """Samples of the default PlanckScan's first detector over ``days`` days (the ring-set mission's N)."""
+    from dataclasses import replace
+
+    from gsc_harmonic.scan.planck import PlanckScan
+
+    return int(replace(PlanckScan(), mission_duration=float(days) * DAY_S).n_samples)
+
+
 def engine_ours_rings(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, repeat: int,
-                      days: float, n_check: int) -> dict:
+                      days: float, n_check: int, chunk_periods: int = 256) -> dict:
     """stream_mission, maps only, ring sets, ``days`` of the first detector with the peers' b_lk; then
     the ring-set TOD of the periods covering the first ``n_check`` samples (a second, untimed mission)."""
     from dataclasses import replace
@@ -248,7 +266,7 @@ def engine_ours_rings(work: Path, lmax: int, kmax: int, eps: float, nthreads: in
     if not scan.phases_repeat:
         raise ValueError(f"PlanckScan default: phases do not repeat (samples per spin {scan.samples_per_spin_float})")
     hint = mission_npoints(scan, True)
-    opts = MissionConfig(ring_set_reuse=True, write_tod=False)
+    opts = MissionConfig(ring_set_reuse=True, write_tod=False, chunk_periods=int(chunk_periods))
     base = rss_mib("VmRSS")
     setup, stream, stages = [], [], []
     for _ in range(repeat):
@@ -275,7 +293,8 @@ def engine_ours_rings(work: Path, lmax: int, kmax: int, eps: float, nthreads: in
                 "computed_samples": int(res.computed_samples), "layout": res.layout, "npoints_hint": int(hint),
                 "setup_s": best(setup), "stream_s": best(stream), "stream_stages_s": stages[i],
                 "samples_per_s": n / (best(setup) + best(stream)), "peak_rss_mib": peak,
-                "added_rss_mib": peak - base, "norm": eng.norm, "check_periods": int(periods)}
+                "added_rss_mib": peak - base, "norm": eng.norm, "check_periods": int(periods),
+                "chunk_periods": int(chunk_periods)}
 
 
 def engine_ducc0(work: Path, lmax: int, kmax: int, eps: float, nthreads: int, repeat: int) -> dict:
@@ -436,10 +455,11 @@ def agreement(work: Path, norm: float, engines: dict) -> dict:
         f = work / f"out_{name}.npy"
         if name == "ours" or e.get("status") != "ok" or not f.exists():
             continue
-        if name in ("ours_rings", "ours_from_pattern"):  # already G (the ring sets: their time line expanded)
+        if name in ("ours_rings", "ours_from_pattern", "ours_long_hint"):  # already G (ring sets: expanded)
             g = np.load(f)
-            what = ("ring-set time line (read_signal) of the first periods" if name == "ours_rings"
-                    else "G with the b_lk and norm from the pattern's own quadrature")
+            what = {"ours_rings": "ring-set time line (read_signal) of the first periods",
+                    "ours_from_pattern": "G with the b_lk and norm from the pattern's own quadrature",
+                    "ours_long_hint": "G from the interpolator built for the ring-set mission's N"}[name]
             out[name] = {"mapping": f"{what}, as it is", "max_rel": rel(g, ours[: g.size]), "n_samples": int(g.size)}
             continue
         g = np.load(f) / norm
@@ -525,6 +545,8 @@ def main() -> None:
     ap.add_argument("--nthreads", type=int, default=0, help="threads of every engine (0: all cores)")
     ap.add_argument("--repeat", type=int, default=3, help="timings are the fastest of this many")
     ap.add_argument("--ring-days", type=float, default=365.25, help="days of the ours_rings mission (default a year)")
+    ap.add_argument("--ring-chunk-periods", type=int, default=256,
+                    help="mission.chunk_periods of ours_rings (docs/mission.md: 256 for ring sets, 24 the default)")
     ap.add_argument("--engines", default=",".join(ALL_ENGINES), help="comma-separated subset of " + ",".join(ALL_ENGINES))
     ap.add_argument("--workdir", type=Path, default=None, help="inputs and outputs (default: a temporary directory)")
     ap.add_argument("--label", default="", help="a note stored with the results, e.g. 'shared machine, provisional'")
@@ -546,7 +568,9 @@ def main() -> None:
     common = (work, args.lmax, args.kmax, args.epsilon, nthreads)
     runs = {"ours": (engine_ours, common + (args.repeat,)), "ducc0": (engine_ducc0, common + (args.repeat,)),
             "ours_from_pattern": (engine_ours, common + (args.repeat, True)),
-            "ours_rings": (engine_ours_rings, common + (args.repeat, args.ring_days, args.samples)),
+            "ours_long_hint": (engine_ours, common + (args.repeat, False, ring_samples(args.ring_days))),
+            "ours_rings": (engine_ours_rings, common + (args.repeat, args.ring_days, args.samples,
+                                                        args.ring_chunk_periods)),
             "toast": (engine_toast, common + (args.repeat,)),
             "toast_fwhm4": (engine_toast, common + (1, 4.0, True)),
             "litebird_sim": (engine_litebird, common + (args.repeat,)),

@@ -350,8 +350,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--samples", type=int, default=2_000_000)
     ap.add_argument("--epsilon", type=float, default=1e-4)
-    ap.add_argument("--main", type=pair, default=(1024, 4), help="lmax,kmax of the main beam [0, 1.2 deg]")
-    ap.add_argument("--intermediate", type=pair, default=(1024, 2), help="lmax,kmax of [1.2, 5 deg]")
+    # main and intermediate: lmax 1024 (the sky's band, which the narrow main beam and the sharp 1.2 deg edge
+    # need) and the smallest kmax the accuracy model predicts within 1e-3 of the region's own peak
+    # (main (1024, 2): 1.1e-4, (1024, 1) of the intermediate: 8.5e-9; printed with their neighbours)
+    ap.add_argument("--main", type=pair, default=(1024, 2), help="lmax,kmax of the main beam [0, 1.2 deg]")
+    ap.add_argument("--intermediate", type=pair, default=(1024, 1), help="lmax,kmax of [1.2, 5 deg]")
     ap.add_argument("--far", type=pair, default=(256, 256), help="lmax,kmax of [5, 180 deg]")
     ap.add_argument("--full", type=pair, default=(1024, 256), help="lmax,kmax of the one full-pattern interpolator")
     ap.add_argument("--lobe-k", type=int, default=256, help="azimuthal order the narrowed 2a lobe needs (0: none)")

@@ -23,7 +23,7 @@ from ..config import AXIS_MOTIONS
 from ..conventions import ecliptic_to_galactic_matrix, frames_to_euler, rot_z, rotate_frames
 from ..units import JULIAN_YEAR_S
 from .frames import anti_sun_direction, beam_frames, beam_offset_rotation, in_coord, spin_axis, telescope_frames
-from .phase_pieces import HalfPhase, run_each, spin_phase, tile_into
+from .phase_pieces import PIECE, HalfPhase, run_each, spin_phase, tile_into
 from .phase_pieces import pieces as piece_grid
 from .quaternions import pointing_to_quaternion, quat_mul, quaternion_to_pointing
 
@@ -491,8 +491,16 @@ class PlanckScan:
         a, b = self.period_quaternions(periods, detector)
         c, s = self._half.table  # the same phases as :meth:`pointing`, bit for bit
         out = np.empty((len(periods), nps, 3), dtype=np.float64)
-        for i in range(len(periods)):
-            self._half.fill(c, s, a[i], b[i], out[i])
+        step = max(1, PIECE // nps)  # periods per block: a block's temporaries stay in cache
+        for i in range(0, len(periods), step):
+            # q = c A + s B of every period of the block at once: the same products and sums, element
+            # by element, as HalfPhase.fill on one period (so the same bits as :meth:`pointing`)
+            comps = []
+            for j in range(4):
+                q = np.multiply.outer(a[i:i + step, j], c)
+                q += np.multiply.outer(b[i:i + step, j], s)
+                comps.append(q.ravel())
+            quaternion_to_pointing(*comps, out=out[i:i + step].reshape(-1, 3))
         return out
 
     # ------------------------------------------------------------ held circles (stepped axis)
