@@ -511,9 +511,10 @@ class PlanckScan:
 
         ``ranges`` lists (lo, hi), lo <= k < hi, each inside one pointing period; ``out`` (n_det,
         n, 3) and ``pixel_out`` (n_det, n), n the ranges' total, get the ranges one after the other
-        with what :meth:`pointing` gives each detector, bit for bit (the same pieces, phases,
-        quaternions and arithmetic; the phase's half-angle cosine and sine are computed once per
-        piece for all detectors): the pointing and pixels of the mission's resampled circles
+        with what :meth:`pointing` gives each detector, bit for bit (the same piece grid, phases,
+        quaternions and arithmetic), every sample computed: where the phases repeat every q spins
+        (:attr:`repeat_samples`) that is :meth:`pointing` on a period's first repeat, which it copies
+        to the others.  The pointing and pixels of the mission's resampled circles
         (``gsc_harmonic.pipeline.mission.circle_resampling``).
         """
         import ducc0
