@@ -56,9 +56,9 @@ TIMING_KEYS = ("pointing_s", "interpol_s", "maps_s", "write_s", "commit_s", "wai
 #: ``free`` (``ducc0.misc.set_heap_trim_limit``).  The pointing stage works in pieces of 2**14 samples
 #: whose ~15 temporaries (128 KiB each) are freed piece after piece; with the C library's default the
 #: heap is trimmed and grown again each time, and every piece pays its page faults anew
-#: (``validate/benchmark_mission.py --only ratio`` at 32.5123 Hz, 2 days, 5 repeats: the process's
-#: system time 12.5 s -> 3.3 s, the pointing alone 15.4 -> 37.3 M samples/s; docs/mission.md,
-#: Performance).  It bounds what is kept, not what is used.
+#: (``validate/benchmark_mission.py --only ratio`` at 32.5123 Hz, 2 days, 5 repeats, the limit set for
+#: the whole process: its system time 12.5 s -> 3.3 s, the pointing alone 15.4 -> 37.3 M samples/s;
+#: docs/mission.md, Performance).  It bounds what the process keeps of freed memory, not what it uses.
 HEAP_TRIM_GIB = 1.0
 
 
