@@ -7,7 +7,7 @@ import pytest
 
 from gsc_harmonic.conventions import ecliptic_to_galactic_matrix, euler_to_frames, frames_to_euler
 from gsc_harmonic.scan.paper import ScanGeometry
-from gsc_harmonic.scan.planck import DEFAULT_DETECTORS, SUN_RATE, Detector, PlanckScan
+from gsc_harmonic.scan.planck import DEFAULT_DETECTORS, MAX_REPEAT_SAMPLES, SUN_RATE, Detector, PlanckScan
 from gsc_harmonic.scan.quaternions import pointing_to_quaternion, quaternion_to_pointing
 from gsc_harmonic.units import JULIAN_YEAR_S
 
@@ -275,6 +275,12 @@ def test_phases_repeating_every_few_spins_are_copied():
     assert not scan.phases_repeat and scan.repeat_samples == 411
     assert PlanckScan(sample_rate=32.51).repeat_samples == 9753  # 1950.6 per spin: q = 5, 12 per hour
     assert PlanckScan(sample_rate=32.5123).repeat_samples is None
+    # whole after q = 541 spins (m = 541 * 1950 + 1 = 1054951 > 2**20) in 18 h periods: too long to copy,
+    # so every sample is computed (and binned) as where the phases never repeat
+    nu = 1950.0 + 1.0 / 541.0
+    long_repeat = PlanckScan(sample_rate=nu / 60.0, pointing_period=2 * 541 * 60.0, mission_duration=2 * 541 * 120.0)
+    assert long_repeat.samples_per_period == 2 * 1054951 > 2 * MAX_REPEAT_SAMPLES
+    assert long_repeat.repeat_samples is None
     k0, k1 = 100, scan.n_samples - 33  # starts and ends inside a repeat, spans period boundaries
     n = k1 - k0
     copied, pix_copied = np.empty((n, 3)), np.empty(n, dtype=np.int64)

@@ -27,7 +27,7 @@ from .phase_pieces import PIECE, HalfPhase, run_each, spin_phase, tile_into
 from .phase_pieces import pieces as piece_grid
 from .quaternions import pointing_to_quaternion, quat_mul, quaternion_to_pointing
 
-__all__ = ["Detector", "PlanckScan", "DEFAULT_DETECTORS", "SUN_RATE"]
+__all__ = ["Detector", "PlanckScan", "DEFAULT_DETECTORS", "SUN_RATE", "MAX_REPEAT_SAMPLES"]
 
 #: Mean angular rate of the anti-Sun direction along the ecliptic, rad/s (2 pi per Julian year).
 SUN_RATE = 2.0 * np.pi / JULIAN_YEAR_S
@@ -78,6 +78,8 @@ DEFAULT_DETECTORS: tuple[Detector, ...] = (
 
 
 _BLOCK = 64
+#: longest repeat (samples) that :meth:`PlanckScan.pointing` computes once and copies (24 MiB of pointing)
+MAX_REPEAT_SAMPLES = 1 << 20
 
 
 @functools.lru_cache(maxsize=16)
@@ -230,6 +232,7 @@ class PlanckScan:
         m = q f_s T_spin a whole number (to 1e-9) dividing n_p at least twice: 9753 (q = 5) at
         32.51 Hz and 1 h periods.  Every period then starts at phase 0 and is its first m
         samples repeated n_p / m times (:meth:`pointing` computes them once and copies them).
+        None also when m > :data:`MAX_REPEAT_SAMPLES` (a copied repeat is held whole in memory).
         """
         n_p = self.samples_per_period
         if self.axis_motion != "stepped" or self.phases_repeat or n_p is None:
@@ -238,7 +241,8 @@ class PlanckScan:
         for q in range(1, int(n_p // nu) + 1):
             m = round(q * nu)
             if abs(q * nu - m) <= 1e-9 * q * nu:  # the first whole m; its multiples divide n_p only if m does
-                return int(m) if (n_p % m == 0 and n_p // m >= 2) else None
+                ok = n_p % m == 0 and n_p // m >= 2 and m <= MAX_REPEAT_SAMPLES
+                return int(m) if ok else None
         return None
 
     @property
