@@ -267,9 +267,10 @@ def test_ring_pointing_is_the_time_line_circle_bit_for_bit():
 def test_phases_repeating_every_few_spins_are_copied():
     # 1.37 Hz and 60 s spins: 82.2 samples per spin, whole again after q = 5 spins (m = 411), and
     # 822 samples per 600 s period = 2 repeats: pointing() computes each period's first 411 samples
-    # and copies them; forcing the per-sample path must agree to round-off (the copy's phase
-    # 2 pi mod(r / 82.2, 1) and the sample's own differ by ~1e-16 k / 82.2 rad), and both must
-    # agree with the 3x3 frame path to the target
+    # and copies them; forcing the per-sample path must agree to round-off (the copy's phase, that
+    # of the sample one repeat earlier, and the sample's own differ by the round-off of
+    # PlanckScan.spin_phase and of the piece's angle addition), and both must agree with the 3x3
+    # frame path to the target
     det = Detector("x", np.radians(3.0), np.radians(40.0), psi_pol=np.radians(22.5))
     scan = _small(sample_rate=1.37, detectors=(det,))
     assert not scan.phases_repeat and scan.repeat_samples == 411
