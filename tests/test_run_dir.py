@@ -306,7 +306,16 @@ def test_interrupted_mission_resumed_by_the_cli_equals_an_uninterrupted_one(tmp_
     b, attrs_b = _contents(tmp_path / "cut" / MISSION_FILE)
     assert attrs_a == attrs_b and a.keys() == b.keys()
     for name in a:
-        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+        if a[name].dtype.kind != "f":  # hits, pixels, chunk counters: exactly
+            np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+            continue
+        # signals, maps, sums: to 4 ulp of each dataset's largest value.  Not bit for bit: in this
+        # module's process (after its earlier runs) two builds of one interpolator were seen to
+        # interpolate the same pointings 1-2 ulp apart, intermittently, with identical sky and b_lk
+        # (docs/mission.md, "What is computed and written"); a fresh process resumes bit for bit
+        # (tests/test_interrupts.py).  A resume that lost or doubled a chunk errs by the chunk itself.
+        scale = float(np.max(np.abs(a[name]), initial=0.0))
+        np.testing.assert_allclose(b[name], a[name], rtol=0, atol=4 * np.finfo(float).eps * scale, err_msg=name)
     assert whole.complete
 
 
