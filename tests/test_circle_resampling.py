@@ -31,7 +31,6 @@ from gsc_harmonic.pipeline.mission.circle_resampling import (
     circle_coefficients,
     circle_pointing,
     circle_spec,
-    phase_repeat,
     resample_circles,
 )
 from gsc_harmonic.scan.planck import Detector, PlanckScan
@@ -108,20 +107,13 @@ def _assert_within_target(path_a, path_b, scan, regions, target=TARGET):
 
 
 def _assert_same_pointing_and_hits(path_a, path_b, res_a, res_b, scan):
-    """The same pixels and hits; the same pointing bits, or to 1e-12 rad where the phases repeat (copies)."""
-    repeat = phase_repeat(scan)
+    """The same pixels, hits and pointing bits: where the phases repeat every few spins both sides copy
+    each period's first repeat (PlanckScan.pointing), elsewhere both compute every sample alike."""
     with h5py.File(path_a, "r") as fa, h5py.File(path_b, "r") as fb:
         for d in scan.detectors:
             np.testing.assert_array_equal(fa[f"pointing/{d.name}/pixel"][()], fb[f"pointing/{d.name}/pixel"][()])
             for col in ("theta", "phi", "psi"):
-                a, b = fa[f"pointing/{d.name}/{col}"][()], fb[f"pointing/{d.name}/{col}"][()]
-                if repeat is None:  # the brute force's arithmetic on every sample: the same bits
-                    np.testing.assert_array_equal(a, b)
-                else:  # each period's first repeat computed (the same bits), the others copied from it
-                    first = np.concatenate([np.arange(k, k + repeat) for k in scan.period_first_sample(
-                        np.arange(scan.n_periods))])
-                    np.testing.assert_array_equal(a[first], b[first])
-                    assert np.max(np.abs(np.angle(np.exp(1j * (a - b))))) <= 1e-12
+                np.testing.assert_array_equal(fa[f"pointing/{d.name}/{col}"][()], fb[f"pointing/{d.name}/{col}"][()])
         np.testing.assert_array_equal(fa["state/hits"][()], fb["state/hits"][()])
     np.testing.assert_array_equal(res_a.hits, res_b.hits)
 
@@ -184,7 +176,7 @@ def test_circle_pointing_is_the_time_lines_pointing_at_the_same_phases():
                          ids=["60.6-samples-per-spin", "10.5-spins-per-period", "607.38-samples-per-period"])
 def test_resampled_circles_equal_the_brute_force_time_line(engine, tmp_path, scan, repeat):
     # 60.6 samples per spin: the phases repeat every 5 spins (303 samples), twice per period
-    assert not scan.phases_repeat and scan.axis_motion == "stepped" and phase_repeat(scan) == repeat
+    assert not scan.phases_repeat and scan.axis_motion == "stepped" and scan.repeat_samples == repeat
     brute = _run(engine, tmp_path / "brute.h5", scan, reuse=False)
     circ = _run(engine, tmp_path / "circles.h5", scan, reuse=True)
     n_phase = circle_spec(24).n_phase

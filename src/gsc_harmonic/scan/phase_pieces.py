@@ -24,10 +24,16 @@ from numpy.typing import NDArray
 
 from .quaternions import quaternion_to_pointing
 
-__all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "spin_phase", "tile_into"]
+__all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "spin_phase", "tile_into", "whole_number"]
 
 #: samples per piece: the ~10 temporaries of a piece stay in cache (much faster than pieces of 2**17)
 PIECE = 1 << 14
+
+
+def whole_number(x: float) -> int | None:
+    """``x`` as an int when it is a whole number to 1e-9 of max(1, |x|) (samples per spin or period), else None."""
+    r = round(x)
+    return int(r) if abs(x - r) <= 1e-9 * max(1.0, abs(x)) else None
 
 
 def pieces(lo: int, hi: int) -> Iterator[tuple[int, int]]:
@@ -81,8 +87,8 @@ def spin_phase(k: NDArray[np.int64], nu: float) -> NDArray[np.float64]:
     of mod(k / nu, 1) (2.9e-9 rad four years in at 32.5 Hz).
     """
     k = np.asarray(k, dtype=np.int64)
-    whole = round(nu)
-    if abs(nu - whole) <= 1e-9 * max(1.0, abs(nu)):
+    whole = whole_number(nu)
+    if whole is not None:
         return (2.0 * np.pi / whole) * np.mod(k, whole)
     split = 134217729.0 * nu  # 2**27 + 1
     nu_hi = split - (split - nu)
@@ -106,8 +112,7 @@ class HalfPhase:
 
     def __init__(self, nu: float) -> None:
         self.nu = float(nu)
-        whole = round(self.nu)
-        self.whole = int(whole) if abs(self.nu - whole) <= 1e-9 * max(1.0, abs(self.nu)) else None
+        self.whole = whole_number(self.nu)
 
     @functools.cached_property
     def table(self) -> tuple[NDArray, NDArray] | None:

@@ -23,7 +23,7 @@ from ..config import AXIS_MOTIONS
 from ..conventions import ecliptic_to_galactic_matrix, frames_to_euler, rot_z, rotate_frames
 from ..units import JULIAN_YEAR_S
 from .frames import anti_sun_direction, beam_frames, beam_offset_rotation, in_coord, spin_axis, telescope_frames
-from .phase_pieces import PIECE, HalfPhase, run_each, spin_phase, tile_into
+from .phase_pieces import PIECE, HalfPhase, run_each, spin_phase, tile_into, whole_number
 from .phase_pieces import pieces as piece_grid
 from .quaternions import pointing_to_quaternion, quat_mul, quaternion_to_pointing
 
@@ -192,25 +192,20 @@ class PlanckScan:
         """f_s T_p."""
         return self.sample_rate * self.pointing_period
 
-    @staticmethod
-    def _as_int(x: float) -> int | None:
-        r = round(x)
-        return int(r) if abs(x - r) <= 1e-9 * max(1.0, abs(x)) else None
-
     @property
     def samples_per_spin(self) -> int | None:
         """Samples per spin when f_s T_spin is an integer, else None."""
-        return self._as_int(self.samples_per_spin_float)
+        return whole_number(self.samples_per_spin_float)
 
     @property
     def samples_per_period(self) -> int | None:
         """Samples per pointing period when f_s T_p is an integer (117000 at 32.5 Hz and 1 h), else None."""
-        return self._as_int(self.samples_per_period_float)
+        return whole_number(self.samples_per_period_float)
 
     @property
     def spins_per_period(self) -> int | None:
         """Whole spins per pointing period when T_p / T_spin is an integer, else None."""
-        return self._as_int(self.pointing_period / self.spin_period)
+        return whole_number(self.pointing_period / self.spin_period)
 
     @property
     def phases_repeat(self) -> bool:
@@ -239,10 +234,9 @@ class PlanckScan:
             return None
         nu = self.samples_per_spin_float
         for q in range(1, int(n_p // nu) + 1):
-            m = round(q * nu)
-            if abs(q * nu - m) <= 1e-9 * q * nu:  # the first whole m; its multiples divide n_p only if m does
-                ok = n_p % m == 0 and n_p // m >= 2 and m <= MAX_REPEAT_SAMPLES
-                return int(m) if ok else None
+            m = whole_number(q * nu)
+            if m is not None:  # the first whole m; its multiples divide n_p only if m does
+                return m if (n_p % m == 0 and n_p // m >= 2 and m <= MAX_REPEAT_SAMPLES) else None
         return None
 
     @property

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ...config import MissionConfig
 from ...scan.planck import Detector, PlanckScan
-from .circle_resampling import CircleSpec, circle_spec, phase_repeat
+from .circle_resampling import CircleSpec, circle_spec
 
 log = logging.getLogger(__name__)
 
@@ -111,7 +111,7 @@ class ChunkPlan:
                   lmax: int | None = None) -> "ChunkPlan":
         """The plan of a mission; ``lmax`` (the regions' largest) enables resampled circles."""
         rings = bool(options.ring_set_reuse and scan.phases_repeat)
-        circles = (circle_spec(int(lmax), repeat=phase_repeat(scan))
+        circles = (circle_spec(int(lmax), repeat=scan.repeat_samples)
                    if (lmax is not None and resamples_circles(scan, options.ring_set_reuse)) else None)
         if options.ring_set_reuse and not rings:
             log.info("ring sets off: sample phases do not repeat (axis_motion=%s, %.6g samples per spin, %.6g spins "

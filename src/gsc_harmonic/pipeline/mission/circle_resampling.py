@@ -32,7 +32,7 @@ computed sample by sample with the brute force's own arithmetic
 force's.  A continuously moving axis has no held circle: it stays brute force.
 
 **Phases that repeat after several spins.**  When q f_s T_spin is a whole number m for some q >= 1
-and m divides the period's whole number of samples (:func:`phase_repeat`; at 32.51 Hz, 1950.6
+and m divides the period's whole number of samples (:attr:`~gsc_harmonic.scan.planck.PlanckScan.repeat_samples`; at 32.51 Hz, 1950.6
 samples per spin, q = 5, m = 9753, twelve times per hour), every period is its first m samples
 repeated: their pointing, pixels and resampled values are computed once, then copied to the other
 repeats (the maps add the repeats before binning, ``ChunkPlan.fold``) or, with neither TOD nor
@@ -53,7 +53,7 @@ from numpy.typing import NDArray
 from ...scan.planck import Detector, PlanckScan
 from ...scan.quaternions import quaternion_to_pointing
 
-__all__ = ["CIRCLE_EPSILON", "CircleSpec", "circle_spec", "phase_repeat", "circle_pointing", "circle_coefficients",
+__all__ = ["CIRCLE_EPSILON", "CircleSpec", "circle_spec", "circle_pointing", "circle_coefficients",
            "resample_circles"]
 
 #: accuracy asked of ``ducc0.nufft.u2nu`` (module docstring: <= 2.8e-5 of the peak at lmax = 383)
@@ -73,7 +73,7 @@ class CircleSpec:
     epsilon : float
         ``ducc0.nufft`` accuracy.
     repeat : int or None
-        Samples m after which the phases repeat within every period (:func:`phase_repeat`), or None.
+        Samples m after which the phases repeat within every period (``PlanckScan.repeat_samples``), or None.
     """
 
     n_phase: int
@@ -96,15 +96,6 @@ class CircleSpec:
         """JSON text of the root attribute ``circle_resampling`` (docs/file_formats.md)."""
         return json.dumps({"n_phase": int(self.n_phase), "lmax": int(self.lmax), "epsilon": float(self.epsilon),
                            "method": "ducc0.nufft.u2nu", "repeat_samples": self.repeat}, sort_keys=True)
-
-
-def phase_repeat(scan: PlanckScan) -> int | None:
-    """Samples m after which the sample phases repeat within every pointing period, or None.
-
-    :attr:`~gsc_harmonic.scan.planck.PlanckScan.repeat_samples`: 9753 (q = 5 spins) at 32.51 Hz and
-    1 h periods.
-    """
-    return scan.repeat_samples
 
 
 def circle_spec(lmax: int, epsilon: float = CIRCLE_EPSILON, repeat: int | None = None) -> CircleSpec:
