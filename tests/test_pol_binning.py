@@ -9,7 +9,8 @@ import pytest
 
 from gsc_harmonic.maps.binning import coadd
 from gsc_harmonic.maps.pol_binning import (
-    POL_RCOND_THRESHOLD, RunningPolMaps, bin_pol_streams, coadd_iqu, pixel_rcond, solve_iqu,
+    POL_RCOND_THRESHOLD, SUM_BLOCK, RunningPolMaps, bin_pol_streams, coadd_iqu, cos_sin_2psi, pixel_rcond,
+    solve_iqu,
 )
 
 NSIDE = 8
@@ -201,3 +202,48 @@ def test_validation():
         RunningPolMaps(["a"], 1, rcond_threshold=1.0)
     with pytest.raises(ValueError, match="nside must be a power of 2"):
         RunningPolMaps(["a"], 5)
+
+
+def test_cos_sin_2psi_against_numpy(rng):
+    # random angles over several turns, and the angles where tan is 0, +-1 or near its poles
+    special = np.array([0.0, np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, np.pi, -np.pi, 3 * np.pi / 2,
+                        np.nextafter(np.pi / 2, 0), np.nextafter(np.pi / 2, 4), 1e-300, -7.5])
+    psi = np.concatenate([rng.uniform(-4 * np.pi, 4 * np.pi, 200_000), special])
+    c, s = cos_sin_2psi(psi)
+    # a few ulp of 1: t = tan psi to ~1 ulp, and c, s change by at most |dt| / t-scale (their
+    # derivatives in t times t are <= 1); 1e-15 is ~4.5 ulp, a sign or factor-2 slip is ~1
+    np.testing.assert_allclose(c, np.cos(2 * psi), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(s, np.sin(2 * psi), rtol=0, atol=1e-15)
+    assert np.all(np.isfinite(c)) and np.all(np.isfinite(s))
+
+
+def test_many_blocks_equal_a_sample_by_sample_sum(rng):
+    # 3.5 blocks of SUM_BLOCK samples (both lanes, a partial block), folded and weighted
+    npix, spins, weight = 48, 2, 3
+    m = int(3.5 * SUM_BLOCK) // 4
+    pix = np.repeat(rng.integers(0, npix, (2, 1, m)), spins, 1)
+    psi = np.repeat(rng.uniform(-np.pi, np.pi, (2, 1, m)), spins, 1)
+    streams = [rng.normal(size=(2, spins, m)) for _ in range(2)]
+    fold = (2, spins, m)
+    ata, atd, hits = bin_pol_streams(pix.ravel(), psi.ravel(), [v.ravel() for v in streams], npix,
+                                     weight=weight, fold=fold)
+    with ThreadPoolExecutor(2) as pool:
+        threaded = bin_pol_streams(pix.ravel(), psi.ravel(), [v.ravel() for v in streams], npix,
+                                   weight=weight, fold=fold, workers=pool)
+    for a, b in zip((ata, atd, hits), threaded):  # the lanes do not depend on the threads
+        np.testing.assert_array_equal(a, b)
+    # the reference: every sample of every spin, numpy's cos and sin, np.add.at, weight times
+    p, q = pix.ravel(), 2 * psi.ravel()
+    a_k = np.stack([np.ones_like(q), np.cos(q), np.sin(q)])
+    ref_ata = np.zeros((6, npix))
+    for row, (i, j) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        np.add.at(ref_ata[row], p, weight * a_k[i] * a_k[j])
+    ref_atd = np.zeros((2, 3, npix))
+    for k, v in enumerate(streams):
+        for row in range(3):
+            np.add.at(ref_atd[k, row], p, weight * v.ravel() * a_k[row])
+    np.testing.assert_array_equal(hits, np.bincount(p, minlength=npix) * weight)
+    # sums of ~ 9000 terms of size <= 3 in a different order: 1e-12 of the largest sum is far above
+    # their round-off (~1e-14) and far below a dropped block (~1/7 of every sum) or a swapped c, s
+    np.testing.assert_allclose(ata, ref_ata, rtol=0, atol=1e-12 * np.abs(ref_ata).max())
+    np.testing.assert_allclose(atd, ref_atd, rtol=0, atol=1e-12 * np.abs(ref_atd).max())

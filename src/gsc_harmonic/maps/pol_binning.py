@@ -52,7 +52,7 @@ from .binning import UNSEEN, _check_nside, _check_pixels, _check_values
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["POL_RCOND_THRESHOLD", "ATA_ENTRIES", "bin_pol_streams", "pixel_rcond", "solve_iqu",
+__all__ = ["POL_RCOND_THRESHOLD", "ATA_ENTRIES", "bin_pol_streams", "cos_sin_2psi", "pixel_rcond", "solve_iqu",
            "RunningPolMaps", "coadd_iqu"]
 
 #: default lower bound on a pixel's reciprocal condition number for I, Q, U to be solved
@@ -61,6 +61,12 @@ POL_RCOND_THRESHOLD = 1e-3
 ATA_ENTRIES = ("II", "IQ", "IU", "QQ", "QU", "UU")
 #: pixels solved per batch of numpy.linalg calls (bounds the temporaries' memory)
 _BLOCK = 1 << 18
+#: samples per block of :func:`bin_pol_streams`' sums (at least 4 npix: a block's bincounts also cost
+#: O(npix)); 2**16 keeps a block's ~10 temporaries (512 KiB each) in a core's cache
+SUM_BLOCK = 1 << 16
+#: the blocks are dealt to this many lanes, each summed on its own and then added in lane order:
+#: fixed, so that the sums' bits do not depend on the threads
+SUM_LANES = 2
 
 
 def bin_pol_streams(
@@ -98,9 +104,16 @@ def bin_pol_streams(
         hits count ``repeat`` per sample, as ``bin_streams``' ``repeat``.
         Ignored with ``fold``.
     workers : concurrent.futures.Executor, optional
-        Accumulate the matrix and each stream as parallel tasks
-        (``numpy.bincount`` releases the GIL); the arithmetic does not depend
-        on the threads.
+        Sum the :data:`SUM_LANES` lanes of blocks as parallel tasks (numpy's
+        ``tan`` and ``bincount`` release the GIL); the lanes and blocks do not
+        depend on the threads, nor do the bits.
+
+    Notes
+    -----
+    The samples are summed in blocks of :data:`SUM_BLOCK` (or 4 npix), with
+    cos 2psi and sin 2psi from :func:`cos_sin_2psi`; on the project's 2-core
+    machine this took ~33 ns per sample for three streams with two workers,
+    against ~65-85 ns for whole-array sums with ``numpy.cos``/``numpy.sin``.
 
     Returns
     -------
@@ -114,44 +127,76 @@ def bin_pol_streams(
         Number of samples per pixel, times ``weight`` (and ``spins``).
     """
     if fold is None:
-        bins, ang = pixels, psi
+        bins, ang, values = pixels, psi, list(streams)
     else:
         bins, ang = pixels.reshape(fold)[:, 0, :].ravel(), psi.reshape(fold)[:, 0, :].ravel()
+        values = [v.reshape(fold).sum(1).ravel() for v in streams]
     scale = weight * (int(repeat) if fold is None else fold[1])
-    two = 2.0 * ang
+    n = bins.shape[0]
+    block = max(SUM_BLOCK, 4 * int(npix))
+    blocks = [(lo, min(lo + block, n)) for lo in range(0, n, block)]
+    lanes = [blocks[k::SUM_LANES] for k in range(SUM_LANES)]
     if workers is None:
-        c, s = np.cos(two), np.sin(two)
+        parts = [_lane_sums(bins, ang, values, npix, lane) for lane in lanes]
     else:
-        fc, fs = workers.submit(np.cos, two), workers.submit(np.sin, two)
-        c, s = fc.result(), fs.result()
-    ata = np.empty((6, npix))
-    atd = np.empty((len(streams), 3, npix))
-
-    def matrix() -> None:
-        for row, w in enumerate((c, s, c * c, c * s, s * s), start=1):
-            ata[row] = np.bincount(bins, weights=w, minlength=npix)
-        if scale != 1:
-            ata[1:] *= scale
-
-    def one(j: int) -> None:
-        v = streams[j] if fold is None else streams[j].reshape(fold).sum(1).ravel()
-        for row, w in enumerate((v, v * c, v * s)):
-            atd[j, row] = np.bincount(bins, weights=w, minlength=npix)
-        if weight != 1:
-            atd[j] *= weight
-
-    futures = [] if workers is None else \
-        [workers.submit(matrix)] + [workers.submit(one, j) for j in range(len(streams))]
-    h = np.bincount(bins, minlength=npix)
-    hits = (h * scale if scale != 1 else h).astype(np.int64, copy=False)
+        parts = [f.result() for f in [workers.submit(_lane_sums, bins, ang, values, npix, lane) for lane in lanes]]
+    acc = parts[0]
+    for part in parts[1:]:  # in lane order: the same bits with or without workers
+        acc += part
+    hits = acc[0].astype(np.int64)
+    if scale != 1:
+        hits *= scale
+    ata = acc[:6]
     ata[0] = hits
-    if workers is None:
-        matrix()
-        for j in range(len(streams)):
-            one(j)
-    for fut in futures:
-        fut.result()
+    if scale != 1:
+        ata[1:] *= scale
+    atd = acc[6:].reshape(len(values), 3, npix)
+    if weight != 1:
+        atd *= weight
     return ata, atd, hits
+
+
+def cos_sin_2psi(psi: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """cos 2psi and sin 2psi (psi in radians) from t = tan psi: (1 - t^2) / (1 + t^2), 2 t / (1 + t^2).
+
+    The same numbers as ``numpy.cos(2 psi)``, ``numpy.sin(2 psi)`` to a few 1e-16
+    (absolute; ``tests/test_pol_binning.py``), at a fraction of the cost: numpy's
+    ``tan`` is vectorized where its float64 ``cos`` and ``sin`` are not (on this
+    project's machines about 1.6 against 15 ns per sample each).  No float equals
+    an odd multiple of pi / 2, so t is always finite.
+    """
+    t = np.tan(psi)
+    r = np.multiply(t, t)
+    c = np.subtract(1.0, r)
+    r += 1.0
+    np.divide(1.0, r, out=r)
+    c *= r
+    r *= t
+    r *= 2.0
+    return c, r
+
+
+def _lane_sums(bins: NDArray[np.int64], ang: NDArray[np.float64], values: Sequence[NDArray[np.float64]],
+               npix: int, blocks: Sequence[tuple[int, int]]) -> NDArray[np.float64]:
+    """Unscaled sums over ``blocks`` (sample ranges): (6 + 3 len(values), npix).
+
+    Rows: hits, sum c, s, c^2, c s, s^2 (c, s = cos 2psi, sin 2psi), then per stream
+    sum d, d c, d s.  Block by block, so that the block's temporaries stay in cache;
+    each block's per-pixel sums are added in block order.
+    """
+    acc = np.zeros((6 + 3 * len(values), npix))
+    for lo, hi in blocks:
+        b = bins[lo:hi]
+        c, s = cos_sin_2psi(ang[lo:hi])
+        acc[0] += np.bincount(b, minlength=npix)
+        for row, w in ((1, c), (2, s), (3, c * c), (4, c * s), (5, s * s)):
+            acc[row] += np.bincount(b, weights=w, minlength=npix)
+        for j, v in enumerate(values):
+            d = v[lo:hi]
+            acc[6 + 3 * j] += np.bincount(b, weights=d, minlength=npix)
+            acc[7 + 3 * j] += np.bincount(b, weights=d * c, minlength=npix)
+            acc[8 + 3 * j] += np.bincount(b, weights=d * s, minlength=npix)
+    return acc
 
 
 def _matrices(ata: NDArray[np.float64]) -> NDArray[np.float64]:
