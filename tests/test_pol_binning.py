@@ -217,10 +217,11 @@ def test_cos_sin_2psi_against_numpy(rng):
     assert np.all(np.isfinite(c)) and np.all(np.isfinite(s))
 
 
-def test_many_blocks_equal_a_sample_by_sample_sum(rng):
-    # 3.5 blocks of SUM_BLOCK samples (both lanes, a partial block), folded and weighted
-    npix, spins, weight = 48, 2, 3
-    m = int(3.5 * SUM_BLOCK) // 4
+@pytest.mark.parametrize("npix, m", [(48, int(2.25 * SUM_BLOCK)),   # 4.5 blocks: the lanes, a partial block
+                                     (49152, 50_000)])               # one block of 4 npix: whole-array rows
+def test_blocked_sums_equal_a_sample_by_sample_sum(rng, npix, m):
+    # folded (2 periods x 2 spins x m) and weighted
+    spins, weight = 2, 3
     pix = np.repeat(rng.integers(0, npix, (2, 1, m)), spins, 1)
     psi = np.repeat(rng.uniform(-np.pi, np.pi, (2, 1, m)), spins, 1)
     streams = [rng.normal(size=(2, spins, m)) for _ in range(2)]
@@ -243,7 +244,7 @@ def test_many_blocks_equal_a_sample_by_sample_sum(rng):
         for row in range(3):
             np.add.at(ref_atd[k, row], p, weight * v.ravel() * a_k[row])
     np.testing.assert_array_equal(hits, np.bincount(p, minlength=npix) * weight)
-    # sums of ~ 9000 terms of size <= 3 in a different order: 1e-12 of the largest sum is far above
-    # their round-off (~1e-14) and far below a dropped block (~1/7 of every sum) or a swapped c, s
+    # sums of <= ~ 2e4 terms of size <= 3 in another order: 1e-12 of the largest sum is far above
+    # their round-off (~1e-14) and far below a dropped block (~1/9 of every sum) or a swapped c, s
     np.testing.assert_allclose(ata, ref_ata, rtol=0, atol=1e-12 * np.abs(ref_ata).max())
     np.testing.assert_allclose(atd, ref_atd, rtol=0, atol=1e-12 * np.abs(ref_atd).max())

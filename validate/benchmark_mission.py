@@ -12,8 +12,9 @@ Parts (``--only`` picks some):
   generation, all regions' interpolation, pixels, running maps, HDF5) against the bare
   ``ducc0.totalconvolve.Interpolator.interpol`` calls of the same interpolators on the same
   pointings, split into the same calls as the mission's (one per region and 24-period chunk,
-  2.8e6 samples), in the same process.  Target >= 0.8.
-  Maps only, and with float32 TOD (gzip, the time line's default).
+  2.8e6 samples), in the same process.  Maps only, and with float32 TOD (gzip, the time
+  line's default).  With ``--ratio-short-days`` also the marginal ratio, the added
+  samples' rate between a short and a long mission (what a run pays once left out).
 * ``year_off``: one detector (the paper's 30 GHz horn), ``--days`` of mission (default a
   year = 1.0257e9 samples), three regions at the planner's per-region lmax / kmax for 1e-3
   of each region's peak (``--settings configured``: the configuration's) and
@@ -145,12 +146,16 @@ def _run_fresh(spec: dict) -> dict:
 
 
 def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
-          axis_motion: str = "stepped") -> dict:
+          axis_motion: str = "stepped", short_days: float | None = None, tod_compression: str = "auto") -> dict:
     """End-to-end mission rate vs bare interpol on the same pointings, same interpolators.
 
     ``sample_rate`` (Hz) other than a multiple of 1/60 Hz gives phases that do not repeat
     (e.g. 32.51 Hz: 1950.6 samples per spin), so every sample's pointing is computed; so
-    does ``axis_motion = "continuous"``.
+    does ``axis_motion = "continuous"``.  With ``short_days``, every repeat also runs a
+    ``short_days`` mission, and the marginal ratio (the added samples' rate, without the
+    costs a run pays once: opening the file, the plan, the final maps) is
+    (bare(days) - bare(short_days)) / (mission(days) - mission(short_days)).
+    ``tod_compression``: ``mission.compression`` of the float32 TOD run ("auto": gzip level 1).
     """
     from gsc_harmonic.config import MissionConfig, apply_overrides
     from gsc_harmonic.convolve.harmonic import HarmonicEngine
@@ -158,57 +163,81 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     from gsc_harmonic.scan.from_config import scan_from_config
     from gsc_harmonic.pipeline.paper_run import build_regions, build_sky, harmonic_settings
 
-    cfg = apply_overrides(_cfg(days, reuse=False, tod="none"), [f"scan.sample_rate_hz={float(sample_rate)!r}",
-                                                                 f"scan.axis_motion={axis_motion!r}"])
-    scan = scan_from_config(cfg.scan)
+    overrides = [f"scan.sample_rate_hz={float(sample_rate)!r}", f"scan.axis_motion={axis_motion!r}"]
+    cfg = apply_overrides(_cfg(days, reuse=False, tod="none"), overrides)
     regions, sky = build_regions(cfg.beam), build_sky(cfg.sky)
     t0 = time.perf_counter()
     year = scan_from_config(replace(cfg.scan, mission_days=YEAR_DAYS)).n_samples
     engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year)  # the year's set-up
     setup = time.perf_counter() - t0
-    out = {"days": days, "samples": scan.n_samples, "engine_setup_s": setup, "repeats": repeats,
-           "sample_rate_hz": float(sample_rate), "axis_motion": axis_motion,
+
+    def case(n_days: float) -> dict:
+        """The scan of ``n_days``, its pointings and its bare and mission runs."""
+        scan = scan_from_config(replace(cfg.scan, mission_days=float(n_days)))
+        ptg = scan.pointing(0, scan.n_samples, scan.detectors[0], nthreads=0)
+        # the calls the mission makes: one per region and mission chunk (24 periods, 2.8e6 samples,
+        # at most engine.chunk each), on the same pointings
+        first = scan.period_first_sample(np.minimum(np.arange(0, scan.n_periods + 24, 24), scan.n_periods))
+        calls = [(int(a), int(b)) for a, b in zip(first[:-1], first[1:]) if b > a]
+
+        def bare() -> dict:
+            per = {}
+            for r in engine.regions:
+                interp = engine._interp[r.name]  # the very ducc0 Interpolator the engine calls
+                t0 = time.perf_counter()
+                for a, b in calls:
+                    for lo in range(a, b, engine.chunk):
+                        interp.interpol(ptg[lo:min(b, lo + engine.chunk)])
+                per[r.name] = time.perf_counter() - t0
+            return per
+
+        def mission(tod: str) -> dict:
+            opts = MissionConfig(ring_set_reuse=False, write_tod=tod != "none", tod_precision="float32",
+                                 chunk_periods=24, compression=tod_compression)
+            res = stream_mission(scan, engine, tmp / f"ratio_{tod}.h5", options=opts, progress=False)
+            return res.timings
+
+        return dict(scan=scan, bare=bare, mission=mission)
+
+    def run(c: dict) -> dict:
+        b = c["bare"]()
+        m0, m1 = c["mission"]("none"), c["mission"]("float32")
+        return dict(bare_s=sum(b.values()), bare_per_region_s=b, maps_only=m0, tod_float32=m1,
+                    ratio_maps_only=sum(b.values()) / m0["total_s"], ratio_tod_float32=sum(b.values()) / m1["total_s"])
+
+    long_case = case(days)
+    scan = long_case["scan"]
+    short_case = case(short_days) if short_days else None
+    out = {"days": days, "short_days": short_days, "samples": scan.n_samples, "engine_setup_s": setup,
+           "repeats": repeats, "sample_rate_hz": float(sample_rate), "axis_motion": axis_motion,
+           "tod_compression": tod_compression,
            "phases_repeat": bool(scan.phases_repeat)}
-    ptg = scan.pointing(0, scan.n_samples, scan.detectors[0], nthreads=0)
-
-    # the calls the mission makes: one per region and mission chunk (24 periods, 2.8e6 samples,
-    # at most engine.chunk each), on the same pointings
-    first = scan.period_first_sample(np.minimum(np.arange(0, scan.n_periods + 24, 24), scan.n_periods))
-    calls = [(int(a), int(b)) for a, b in zip(first[:-1], first[1:]) if b > a]
-
-    def bare() -> dict:
-        per = {}
-        for r in engine.regions:
-            interp = engine._interp[r.name]  # the very ducc0 Interpolator the engine calls
-            t0 = time.perf_counter()
-            for a, b in calls:
-                for lo in range(a, b, engine.chunk):
-                    interp.interpol(ptg[lo:min(b, lo + engine.chunk)])
-            per[r.name] = time.perf_counter() - t0
-        return per
-
-    def mission(tod: str) -> dict:
-        opts = MissionConfig(ring_set_reuse=False, write_tod=tod != "none", tod_precision="float32", chunk_periods=24)
-        res = stream_mission(scan, engine, tmp / f"ratio_{tod}.h5", options=opts, progress=False)
-        return res.timings
-
+    if short_case is not None:
+        out["short_samples"] = short_case["scan"].n_samples
     # interleaved repeats: the machine's load drifts, so each ratio pairs neighbouring runs
-    runs = []
+    runs, short_runs = [], []
     for _ in range(repeats):
-        b = bare()
-        m0, m1 = mission("none"), mission("float32")
-        runs.append(dict(bare_s=sum(b.values()), bare_per_region_s=b, maps_only=m0, tod_float32=m1,
-                         ratio_maps_only=sum(b.values()) / m0["total_s"],
-                         ratio_tod_float32=sum(b.values()) / m1["total_s"]))
+        if short_case is not None:
+            short_runs.append(run(short_case))
+        runs.append(run(long_case))
     out["runs"] = runs
-    med = lambda key: float(np.median([r[key] for r in runs]))
-    out["ratio_maps_only_median"] = med("ratio_maps_only")
-    out["ratio_tod_float32_median"] = med("ratio_tod_float32")
+    med = lambda rows, key: float(np.median([r[key] for r in rows]))
+    out["ratio_maps_only_median"] = med(runs, "ratio_maps_only")
+    out["ratio_tod_float32_median"] = med(runs, "ratio_tod_float32")
     # fastest of the repeats of each (the machine's load only ever slows a run down)
-    fastest_bare = min(r["bare_s"] for r in runs)
-    out["ratio_maps_only_fastest"] = fastest_bare / min(r["maps_only"]["total_s"] for r in runs)
-    out["ratio_tod_float32_fastest"] = fastest_bare / min(r["tod_float32"]["total_s"] for r in runs)
-    out["bare_samples_per_s_median"] = scan.n_samples / med("bare_s")
+    fastest = lambda rows, key: min((r[key] if key == "bare_s" else r[key]["total_s"]) for r in rows)
+    out["ratio_maps_only_fastest"] = fastest(runs, "bare_s") / fastest(runs, "maps_only")
+    out["ratio_tod_float32_fastest"] = fastest(runs, "bare_s") / fastest(runs, "tod_float32")
+    if short_runs:
+        out["short_runs"] = short_runs
+        for key in ("maps_only", "tod_float32"):
+            paired = [(lr["bare_s"] - sr["bare_s"]) / (lr[key]["total_s"] - sr[key]["total_s"])
+                      for sr, lr in zip(short_runs, runs)]
+            out[f"marginal_ratio_{key}_paired"] = paired
+            out[f"marginal_ratio_{key}_median"] = float(np.median(paired))
+            out[f"marginal_ratio_{key}_fastest"] = ((fastest(runs, "bare_s") - fastest(short_runs, "bare_s"))
+                                                    / (fastest(runs, key) - fastest(short_runs, key)))
+    out["bare_samples_per_s_median"] = scan.n_samples / med(runs, "bare_s")
     out["maps_only_samples_per_s_median"] = scan.n_samples / float(np.median([r["maps_only"]["total_s"] for r in runs]))
     out["tod_float32_samples_per_s_median"] = scan.n_samples / float(
         np.median([r["tod_float32"]["total_s"] for r in runs]))
@@ -245,6 +274,10 @@ def main() -> None:
                     help="per-region lmax/kmax: the planner's choice for 1e-3 (default) or the configuration's")
     ap.add_argument("--ratio-days", type=float, default=8.0)
     ap.add_argument("--ratio-repeats", type=int, default=3)
+    ap.add_argument("--ratio-tod-compression", default="auto", choices=["auto", "gzip", "lzf", "none"],
+                    help="mission.compression of the ratio's float32 TOD run")
+    ap.add_argument("--ratio-short-days", type=float, default=None,
+                    help="also run missions this long and report the marginal ratio (e.g. 1 with --ratio-days 9)")
     ap.add_argument("--ratio-sample-rate", type=float, default=32.5,
                     help="Hz; e.g. 32.51 for phases that do not repeat (every pointing computed)")
     ap.add_argument("--ratio-axis-motion", default="stepped", choices=["stepped", "continuous"])
@@ -282,7 +315,8 @@ def main() -> None:
     print(f"[settings] {SETTINGS['source']}: lmax {SETTINGS['lmax']}, kmax {SETTINGS['kmax']}", flush=True)
     try:
         if "ratio" in args.only:
-            r = ratio(args.ratio_days, tmp, args.ratio_repeats, args.ratio_sample_rate, args.ratio_axis_motion)
+            r = ratio(args.ratio_days, tmp, args.ratio_repeats, args.ratio_sample_rate, args.ratio_axis_motion,
+                      args.ratio_short_days, args.ratio_tod_compression)
             report["ratio"] = r
             save()
             print(f"[ratio, {r['sample_rate_hz']} Hz, {r['axis_motion']} axis, phases repeat: {r['phases_repeat']}] "
@@ -295,6 +329,12 @@ def main() -> None:
                   f"{r['ratio_maps_only_fastest']:.2f} maps only, {r['ratio_tod_float32_fastest']:.2f} with TOD; "
                   f"pointing alone "
                   f"{r['pointing_only_samples_per_s'] / 1e6:.1f} M/s", flush=True)
+            if r["short_days"]:
+                print(f"[ratio, marginal {r['short_days']:g} -> {r['days']:g} days] maps only "
+                      f"{r['marginal_ratio_maps_only_median']:.3f} (median of paired) / "
+                      f"{r['marginal_ratio_maps_only_fastest']:.3f} (fastest of each); with float32 TOD "
+                      f"{r['marginal_ratio_tod_float32_median']:.3f} / {r['marginal_ratio_tod_float32_fastest']:.3f}",
+                      flush=True)
         if "year_on" in args.only:
             for chunk in args.chunk_on:
                 r = _run_fresh(dict(days=args.days_on, reuse=True, tod="float64", out=str(tmp / f"year_on_{chunk}"),

@@ -110,10 +110,14 @@ def bin_pol_streams(
 
     Notes
     -----
-    The samples are summed in blocks of :data:`SUM_BLOCK` (or 4 npix), with
-    cos 2psi and sin 2psi from :func:`cos_sin_2psi`; on the project's 2-core
-    machine this took ~33 ns per sample for three streams with two workers,
-    against ~65-85 ns for whole-array sums with ``numpy.cos``/``numpy.sin``.
+    cos 2psi and sin 2psi come from :func:`cos_sin_2psi`.  With at least
+    2 :data:`SUM_LANES` blocks of :data:`SUM_BLOCK` samples (or 4 npix, as a
+    block's bincounts also cost O(npix)), the blocks are summed in cache, lane
+    by lane: on the project's 2-core machine ~36 ns per sample for three streams
+    with two workers, against ~75-85 ns for whole-array sums with ``numpy.cos``
+    and ``numpy.sin``.  With fewer (high nside, few samples per pixel) every row
+    is one whole-array ``bincount``, one task per row.  Which of the two depends
+    on the number of samples and npix only, never on the threads.
 
     Returns
     -------
@@ -135,14 +139,18 @@ def bin_pol_streams(
     n = bins.shape[0]
     block = max(SUM_BLOCK, 4 * int(npix))
     blocks = [(lo, min(lo + block, n)) for lo in range(0, n, block)]
-    lanes = [blocks[k::SUM_LANES] for k in range(SUM_LANES)]
-    if workers is None:
-        parts = [_lane_sums(bins, ang, values, npix, lane) for lane in lanes]
-    else:
-        parts = [f.result() for f in [workers.submit(_lane_sums, bins, ang, values, npix, lane) for lane in lanes]]
-    acc = parts[0]
-    for part in parts[1:]:  # in lane order: the same bits with or without workers
-        acc += part
+    if len(blocks) >= 2 * SUM_LANES:  # many samples per pixel: blocks in cache, dealt to the lanes
+        lanes = [blocks[k::SUM_LANES] for k in range(SUM_LANES)]
+        if workers is None:
+            parts = [_lane_sums(bins, ang, values, npix, lane) for lane in lanes]
+        else:
+            parts = [f.result() for f in [workers.submit(_lane_sums, bins, ang, values, npix, lane)
+                                          for lane in lanes]]
+        acc = parts[0]
+        for part in parts[1:]:  # in lane order: the same bits with or without workers
+            acc += part
+    else:  # few samples per pixel (high nside): whole-array sums, one task per row
+        acc = _row_sums(bins, ang, values, npix, workers)
     hits = acc[0].astype(np.int64)
     if scale != 1:
         hits *= scale
@@ -174,6 +182,28 @@ def cos_sin_2psi(psi: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray
     r *= t
     r *= 2.0
     return c, r
+
+
+def _row_sums(bins: NDArray[np.int64], ang: NDArray[np.float64], values: Sequence[NDArray[np.float64]],
+              npix: int, workers: Executor | None) -> NDArray[np.float64]:
+    """The rows of :func:`_lane_sums` over all samples at once, each row one ``bincount`` (a task with ``workers``)."""
+    c, s = cos_sin_2psi(ang)
+    acc = np.empty((6 + 3 * len(values), npix))
+    weights = [lambda: None, lambda: c, lambda: s, lambda: c * c, lambda: c * s, lambda: s * s]
+    for v in values:
+        weights += [lambda v=v: v, lambda v=v: v * c, lambda v=v: v * s]
+
+    def row(i: int) -> None:
+        acc[i] = np.bincount(bins, weights=weights[i](), minlength=npix)
+
+    rows = range(len(weights))
+    if workers is None:
+        for i in rows:
+            row(i)
+    else:
+        for fut in [workers.submit(row, i) for i in rows]:
+            fut.result()
+    return acc
 
 
 def _lane_sums(bins: NDArray[np.int64], ang: NDArray[np.float64], values: Sequence[NDArray[np.float64]],
