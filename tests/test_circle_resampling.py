@@ -28,6 +28,7 @@ from gsc_harmonic.pipeline.mission import (
 from gsc_harmonic.pipeline.mission.circle_resampling import (
     CIRCLE_EPSILON,
     CircleSpec,
+    CircleResampler,
     circle_coefficients,
     circle_pointing,
     circle_spec,
@@ -141,6 +142,36 @@ def test_band_limited_circle_is_reproduced_and_one_mode_less_is_not():
     short = resample_circles(np.stack([g(k, 2.0 * np.pi * np.arange(n) / n) for k in range(3)]), [23, 23, 10],
                              phases)
     assert np.max(np.abs(short - want)) > 1e-2 * np.max(np.abs(want))
+
+
+def test_one_resampler_serves_every_shift():
+    # CircleResampler on fixed phases w_j, read at w_j + shift for shifts of any size (a period's first
+    # sample's phase): against the analytic circle at w_j + shift, within the same nufft bound as above
+    # (1e-5 of the peak); a shift of the wrong sign (e^{-i m shift}) errs by order one
+    rng = np.random.default_rng(5)
+    lmax = [24, 11, 24]
+    coef = [rng.normal(size=(2, L + 1)) for L in lmax]
+
+    def g(k, w):
+        m = np.arange(lmax[k] + 1)
+        return np.cos(np.outer(w, m)) @ coef[k][0] + np.sin(np.outer(w, m)) @ coef[k][1]
+
+    n_grid = circle_spec(24).n_phase
+    circles = np.stack([g(k, 2.0 * np.pi * np.arange(n_grid) / n_grid) for k in range(3)])
+    phases = np.mod(2.0 * np.pi * np.arange(3000) / 97.3, 2.0 * np.pi)  # a time line's phases, 97.3 per spin
+    resampler = CircleResampler(phases, 24)
+    for shift, n in ((0.0, 3000), (1.234, 2999), (2.0 * np.pi - 1e-3, 1500), (41.7, 10)):
+        want = np.stack([g(k, phases[:n] + shift) for k in range(3)])
+        got = resampler(circles, lmax, shift, n)
+        assert got.shape == (3, n)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-5 * np.max(np.abs(want)))
+        if shift:
+            wrong = np.stack([g(k, phases[:n] - shift) for k in range(3)])
+            assert np.max(np.abs(got - wrong)) > 1e-2 * np.max(np.abs(want))
+    with pytest.raises(ValueError, match="band limit of 24"):
+        resampler(circles[1:2], [11])
+    with pytest.raises(ValueError, match="outside"):
+        resampler(circles, lmax, 0.0, 3001)
 
 
 def test_circle_spec_and_coefficients():

@@ -54,7 +54,7 @@ from ...scan.planck import Detector, PlanckScan
 from ...scan.quaternions import quaternion_to_pointing
 
 __all__ = ["CIRCLE_EPSILON", "CircleSpec", "circle_spec", "circle_pointing", "circle_coefficients",
-           "resample_circles"]
+           "CircleResampler", "resample_circles"]
 
 #: accuracy asked of ``ducc0.nufft.u2nu`` (module docstring: <= 2.8e-5 of the peak at lmax = 383)
 CIRCLE_EPSILON = 1e-6
@@ -148,6 +148,71 @@ def circle_coefficients(circles: NDArray, lmax: Sequence[int], nthreads: int = 1
     return grid
 
 
+class CircleResampler:
+    """Band-limited values of real circles at ``phases + shift``, for many shifts: one ``ducc0.nufft`` plan.
+
+    A held circle's time line in pointing period p samples the phases 2 pi frac(k / nu) of its
+    samples k = k_p ... k_p + n - 1, i.e. the fixed phases omega_j = 2 pi frac(j / nu) of j = 0 ... n - 1
+    shifted by delta_p = 2 pi frac(k_p / nu).  A shift is a factor e^{i m delta} on the Fourier
+    coefficients (g(omega + delta) = sum_m c_m e^{i m delta} e^{i m omega}), so one plan on the
+    fixed phases serves every period: the points are sorted and their kernel set up once per
+    mission instead of once per period.
+
+    Parameters
+    ----------
+    phases : ndarray, shape (n,)
+        The fixed phases, radians (any real values; periodic in 2 pi).
+    top : int
+        The largest band limit of the circles to come, max(lmax).
+    epsilon : float
+        ``ducc0.nufft`` accuracy.
+    nthreads : int
+        Threads of the FFTs and the plan.
+    """
+
+    def __init__(self, phases: NDArray[np.float64], top: int, *, epsilon: float = CIRCLE_EPSILON,
+                 nthreads: int = 1) -> None:
+        self.phases = np.ascontiguousarray(phases, dtype=np.float64)
+        self.top, self.epsilon, self.nthreads = int(top), float(epsilon), int(nthreads)
+        # m of the coefficients in FFT order (circle_coefficients): 0 ... top, then -top ... -1
+        self._m = np.concatenate([np.arange(self.top + 1), np.arange(-self.top, 0)]).astype(np.float64)
+        self._plan = None
+        if self.phases.size:
+            self._plan = ducc0.nufft.plan(nu2u=False, coord=self.phases[:, None], grid_shape=(2 * self.top + 1,),
+                                          epsilon=self.epsilon, nthreads=self.nthreads, fft_order=True)
+
+    def __call__(self, circles: NDArray[np.float64], lmax: Sequence[int], shift: float = 0.0,
+                 n: int | None = None, out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """(F, n): circles (F, N) sampled at 2 pi j / N, band-limited at ``lmax[f]`` (max = ``top``), at
+        ``phases[:n] + shift`` (radians; ``n`` default all the phases)."""
+        circles = np.asarray(circles, dtype=np.float64)
+        nf = circles.shape[0]
+        lm = np.asarray(lmax, dtype=np.int64)
+        if lm.shape != (nf,):
+            raise ValueError(f"resample_circles: {nf} circles but {lm.size} band limits")
+        if nf and int(lm.max()) != self.top:
+            raise ValueError(f"CircleResampler: planned for a band limit of {self.top}, got lmax {lm.tolist()}")
+        n = self.phases.size if n is None else int(n)
+        if not 0 <= n <= self.phases.size:
+            raise ValueError(f"CircleResampler: n = {n} outside [0, {self.phases.size}]")
+        if out is None:
+            out = np.empty((nf, n), dtype=np.float64)
+        if n == 0 or nf == 0:
+            return out
+        npair = -(-nf // 2)
+        packed = np.zeros((npair, circles.shape[1]), dtype=np.complex128)
+        packed.real = circles[0::2]
+        packed.imag[:nf // 2] = circles[1::2]
+        pair_l = np.maximum(lm[0::2], np.append(lm[1::2], 0)[:npair])
+        grid = circle_coefficients(packed, pair_l, self.nthreads)
+        if shift:
+            grid *= np.exp(1j * self._m * float(shift))
+        vals = self._plan.u2nu(grid=grid, forward=False)  # e^{+i m omega}
+        out[0::2] = vals.real[:, :n]
+        out[1::2] = vals.imag[:nf // 2, :n]
+        return out
+
+
 def resample_circles(circles: NDArray[np.float64], lmax: Sequence[int], phases: NDArray[np.float64], *,
                      epsilon: float = CIRCLE_EPSILON, nthreads: int = 1,
                      out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
@@ -171,27 +236,9 @@ def resample_circles(circles: NDArray[np.float64], lmax: Sequence[int], phases: 
 
     Two real functions travel as one complex one (g1 + i g2: its coefficients are c1 + i c2, and
     the transform of each is real), so F functions cost ceil(F / 2) transforms, one
-    ``ducc0.nufft`` plan for all of them.
+    ``ducc0.nufft`` plan for all of them (:class:`CircleResampler` with no shift).
     """
-    circles = np.asarray(circles, dtype=np.float64)
-    nf = circles.shape[0]
     lm = np.asarray(lmax, dtype=np.int64)
-    if lm.shape != (nf,):
-        raise ValueError(f"resample_circles: {nf} circles but {lm.size} band limits")
-    npair = -(-nf // 2)
-    packed = np.zeros((npair, circles.shape[1]), dtype=np.complex128)
-    packed.real = circles[0::2]
-    packed.imag[:nf // 2] = circles[1::2]
-    pair_l = np.maximum(lm[0::2], np.append(lm[1::2], 0)[:npair])
-    grid = circle_coefficients(packed, pair_l, nthreads)
-    phases = np.ascontiguousarray(phases, dtype=np.float64)
-    if out is None:
-        out = np.empty((nf, phases.size), dtype=np.float64)
-    if phases.size == 0:
-        return out
-    plan = ducc0.nufft.plan(nu2u=False, coord=phases[:, None], grid_shape=(grid.shape[1],), epsilon=float(epsilon),
-                            nthreads=int(nthreads), fft_order=True)
-    vals = plan.u2nu(grid=grid, forward=False)  # e^{+i m omega}
-    out[0::2] = vals.real
-    out[1::2] = vals.imag[:nf // 2]
-    return out
+    top = int(lm.max()) if lm.size else 0
+    return CircleResampler(np.asarray(phases, dtype=np.float64).ravel(), top, epsilon=epsilon,
+                           nthreads=nthreads)(circles, lmax, out=out)

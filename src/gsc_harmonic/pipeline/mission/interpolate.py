@@ -7,13 +7,16 @@ interpolated at ``n_phase`` uniform phases and resampled along the time line
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import NDArray
 
 from ...convolve.harmonic import HarmonicEngine
+from ...scan.phase_pieces import spin_phase
 from ...scan.planck import PlanckScan
 from .chunking import ChunkPlan
-from .circle_resampling import circle_pointing, resample_circles
+from .circle_resampling import CircleResampler, circle_pointing
 
 __all__ = ["interpolate_chunk", "interpolate_circles"]
 
@@ -39,7 +42,9 @@ def interpolate_circles(engine: HarmonicEngine, scan: PlanckScan, plan: ChunkPla
     (:meth:`~gsc_harmonic.scan.planck.PlanckScan.spin_phase`), each region at its own band
     limit (``HarmonicSettings.lmax``).  When the phases repeat every ``plan.circles.repeat``
     samples, only each period's first repeat is resampled, then copied to the others (or kept
-    alone if ``plan.compact``).
+    alone if ``plan.compact``).  A period's phases are the phases of samples 0, 1, ... shifted
+    by its first sample's: one :class:`~.circle_resampling.CircleResampler` (kept for the next
+    chunk) serves every period.
     Accuracy: :mod:`.circle_resampling`.
     """
     spec = plan.circles
@@ -53,16 +58,25 @@ def interpolate_circles(engine: HarmonicEngine, scan: PlanckScan, plan: ChunkPla
     # functions in region-major order: the detectors of one region pair up in one complex transform
     circles = np.stack([fine[r].reshape(plan.n_det, n_per, n) for r in regions])  # (n_reg, n_det, n_per, n)
     lmax = np.repeat([int(s.lmax) for s in engine.settings], plan.n_det)
+    longest = int(np.diff(plan.first).max()) if spec.repeat is None else int(spec.repeat)
+    resampler = _resampler(float(scan.samples_per_spin_float), longest, int(lmax.max()), float(spec.epsilon),
+                           int(nthreads))
     out = [{r: np.empty(plan.per_detector(c)) for r in regions} for _ in range(plan.n_det)]
     at = 0
     for i, p in enumerate(range(p0, p1)):
         lo, hi = int(plan.first[p]), int(plan.first[p + 1])
         m = hi - lo if spec.repeat is None else spec.repeat  # the phases repeat every m samples
         size = m if plan.compact else hi - lo  # compact: only the first repeat is kept
-        vals = resample_circles(circles[:, :, i].reshape(-1, n), lmax, scan.spin_phase(np.arange(lo, lo + m)),
-                                epsilon=spec.epsilon, nthreads=nthreads)
+        shift = float(scan.spin_phase(np.array([lo]))[0])  # samples lo + j are at phase omega_j + shift
+        vals = resampler(circles[:, :, i].reshape(-1, n), lmax, shift, m)
         for j, r in enumerate(regions):
             for d in range(plan.n_det):
                 out[d][r][at:at + size].reshape(-1, m)[...] = vals[j * plan.n_det + d]
         at += size
     return out
+
+
+@functools.lru_cache(maxsize=2)
+def _resampler(nu: float, longest: int, top: int, epsilon: float, nthreads: int) -> CircleResampler:
+    """The resampler of a mission: the phases of samples 0 ... ``longest`` - 1 at ``nu`` samples per spin."""
+    return CircleResampler(spin_phase(np.arange(longest), nu), top, epsilon=epsilon, nthreads=nthreads)
