@@ -14,7 +14,6 @@ from gsc_harmonic.beams.regions import split_regions
 from gsc_harmonic.config import MissionConfig, RunConfig, apply_overrides
 from gsc_harmonic.convolve.harmonic import HarmonicEngine, HarmonicSettings
 from gsc_harmonic.io.atomic import read_json
-from gsc_harmonic.io.maps_fits import read_maps_fits
 from gsc_harmonic.maps.binning import UNSEEN, coadd, pixel_of_pointing
 from gsc_harmonic.pipeline.mission import (
     FORMAT, MISSION_FILE, PARTIAL_FILE, ChunkPlan, MissionState, expand_ring_set, read_iqu_maps, read_maps,

@@ -27,7 +27,6 @@ from cli_runs import (
     N_SAMPLES,
     N_SPIN,
     OUT_NSIDE,
-    PRODUCT_FILES,
     REGIONS,
     assert_complete_product,
     child_env,

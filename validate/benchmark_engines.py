@@ -23,7 +23,6 @@ import resource
 import time
 from pathlib import Path
 
-import numpy as np
 
 
 def _rss_mib() -> float:
