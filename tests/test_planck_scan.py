@@ -231,6 +231,25 @@ def test_threads_and_chunk_boundaries_do_not_change_pointing():
     assert np.array_equal(whole, threaded) and np.array_equal(whole, pieces)
 
 
+@pytest.mark.parametrize("motion", ["stepped", "continuous"])
+def test_pixels_on_a_second_thread_equal_the_serial_ones_and_healpy(motion):
+    # 5.3 Hz, phases that never repeat: every sample computed, in 4+ pieces of 2**14, whose pixels go to a
+    # second thread with nthreads=2 (phase_pieces.run_pieces); the same bits as on one thread, and the
+    # pixels are healpy's.  k0 starts inside a piece, k1 ends inside one.
+    scan = _small(sample_rate=5.3123, mission_duration=6 * 3600.0, pointing_period=3600.0, axis_motion=motion)
+    det = scan.detectors[0]
+    assert not scan.phases_repeat and scan.repeat_samples is None
+    k0, k1 = 777, 777 + 4 * 2**14 + 1001
+    got = {}
+    for nt in (1, 2):
+        ptg, pix = np.empty((k1 - k0, 3)), np.empty(k1 - k0, dtype=np.int64)
+        scan.pointing(k0, k1, det, nthreads=nt, out=ptg, pixel_nside=16, pixel_out=pix)
+        got[nt] = ptg, pix
+    assert np.array_equal(got[1][0], got[2][0]) and np.array_equal(got[1][1], got[2][1])
+    assert np.array_equal(got[2][1], hp.ang2pix(16, got[2][0][:, 0], got[2][0][:, 1]))
+    assert np.array_equal(got[2][0], scan.pointing(k0, k1, det))  # and without pixels
+
+
 def test_circle_copied_to_each_spin_equals_every_sample_computed(monkeypatch):
     # phases repeat (300 samples per spin, 10 spins per period): pointing() computes each
     # period's circle once and copies it; forcing the per-sample path must give the same bits

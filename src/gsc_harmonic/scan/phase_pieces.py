@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from .quaternions import quaternion_to_pointing
 
-__all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "spin_phase", "tile_into", "whole_number"]
+__all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "run_pieces", "spin_phase", "tile_into", "whole_number"]
 
 #: samples per piece: the ~10 temporaries of a piece stay in cache (much faster than pieces of 2**17)
 PIECE = 1 << 14
@@ -43,6 +43,31 @@ def pieces(lo: int, hi: int) -> Iterator[tuple[int, int]]:
         b = min(int(hi), a - a % PIECE + PIECE)
         yield a, b
         a = b
+
+
+def run_pieces(compute: Callable, pixels: Callable | None, items: Sequence, nthreads: int) -> None:
+    """``compute(item)`` for every item, in order, on the calling thread; then ``pixels(item)``.
+
+    The pieces' numpy work stays on one thread: its calls are short (2**14 samples), and on two
+    Python threads they contend for the GIL and ran slower than on one (stepped axis, 32.5123 Hz:
+    26.4 against 36.7 ns per sample; ``validate/benchmark_pointing.py``).  With ``nthreads`` > 1
+    the pixels of each piece go to a second thread as soon as it is computed (``ducc0.healpix``
+    releases the GIL), so they overlap the numpy work of the next piece; ``pixels`` gets the
+    threads it may use besides.  The results do not depend on the threads.
+    """
+    if pixels is None or nthreads <= 1 or len(items) <= 1:
+        for item in items:
+            compute(item)
+            if pixels is not None:
+                pixels(item, 1)
+        return
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        futures = []
+        for item in items:
+            compute(item)
+            futures.append(pool.submit(pixels, item, nthreads - 1))
+        for fut in futures:
+            fut.result()
 
 
 def run_each(work: Callable, items: Sequence, nthreads: int) -> None:

@@ -23,7 +23,7 @@ from ..config import AXIS_MOTIONS
 from ..conventions import ecliptic_to_galactic_matrix, frames_to_euler, rot_z, rotate_frames
 from ..units import JULIAN_YEAR_S
 from .frames import anti_sun_direction, beam_frames, beam_offset_rotation, in_coord, spin_axis, telescope_frames
-from .phase_pieces import PIECE, HalfPhase, run_each, spin_phase, tile_into, whole_number
+from .phase_pieces import PIECE, HalfPhase, run_each, run_pieces, spin_phase, tile_into, whole_number
 from .phase_pieces import pieces as piece_grid
 from .quaternions import pointing_to_quaternion, quat_mul, quaternion_to_pointing
 
@@ -335,15 +335,17 @@ class PlanckScan:
                  pixel_out: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
         """ducc0 pointing (theta, phi, psi), radians, galactic, of samples k0 <= k < k1: (k1 - k0, 3) float64.
 
-        Stepped axis: the quaternion path per period (fast; ``nthreads`` numpy
-        threads over sub-ranges); when the phases repeat every spin, each period's circle is
-        computed once and copied to its spins, and when they repeat every q spins
+        Stepped axis: the quaternion path per period (fast); when the phases repeat every
+        spin, each period's circle is computed once and copied to its spins, and when they repeat every q spins
         (:attr:`repeat_samples`), each period's first q spins are (docs/conventions.md,
         "Planck-like scan").  Continuous axis:
         the same quaternion form with the axis's (A, B) interpolated between knots.  With
         ``pixel_nside`` and ``pixel_out`` (int64, (k1 - k0,)), also the RING pixel of
         each beam centre (``ducc0.healpix``, the same as ``healpy.ang2pix``), computed
-        piece by piece while the pointing is in cache.
+        piece by piece while the pointing is in cache.  ``nthreads``: where the phases repeat,
+        threads over the periods; where they do not, the pieces' numpy work stays on the calling
+        thread and, with ``nthreads`` > 1, their pixels are computed on a second thread meanwhile
+        (:func:`~gsc_harmonic.scan.phase_pieces.run_pieces`).  The bits do not depend on it.
         """
         k0, k1 = int(k0), int(k1)
         if not 0 <= k0 <= k1:
@@ -399,10 +401,12 @@ class PlanckScan:
         def work(piece):
             i, lo, hi = piece
             self._half.fill_piece(lo, hi, a[i], b[i], out[lo - k0:hi - k0])
-            if hb is not None:
-                hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0])
 
-        run_each(work, pieces, nthreads)
+        def pixels(piece, threads):
+            _, lo, hi = piece
+            hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0], nthreads=threads)
+
+        run_pieces(work, pixels if hb is not None else None, pieces, nthreads)
         return out
 
     # ------------------------------------------------------------ continuous axis
@@ -466,10 +470,12 @@ class PlanckScan:
                 qa += qb
                 comps.append(qa)
             quaternion_to_pointing(*comps, out=out[lo - k0:hi - k0])
-            if hb is not None:
-                hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0])
 
-        run_each(work, list(piece_grid(k0, k1)), nthreads)
+        def pixels(piece: tuple[int, int], threads: int) -> None:
+            lo, hi = piece
+            hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0], nthreads=threads)
+
+        run_pieces(work, pixels if hb is not None else None, list(piece_grid(k0, k1)), nthreads)
 
     @functools.cached_property
     def _half(self) -> HalfPhase:
@@ -541,8 +547,11 @@ class PlanckScan:
         def work(piece):
             i, lo, hi, at = piece
             for j, (a, b) in enumerate(ab):
-                seg = out[j, at:at + hi - lo]
-                self._half.fill_piece(lo, hi, a[i], b[i], seg)
-                hb.ang2pix(seg[:, :2], out=pixel_out[j, at:at + hi - lo])
+                self._half.fill_piece(lo, hi, a[i], b[i], out[j, at:at + hi - lo])
 
-        run_each(work, pieces, int(nthreads) if nthreads else (os.cpu_count() or 1))
+        def pixels(piece, threads):
+            _, lo, hi, at = piece
+            for j in range(nd):
+                hb.ang2pix(out[j, at:at + hi - lo, :2], out=pixel_out[j, at:at + hi - lo], nthreads=threads)
+
+        run_pieces(work, pixels, pieces, int(nthreads) if nthreads else (os.cpu_count() or 1))
