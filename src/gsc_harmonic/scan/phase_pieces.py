@@ -48,12 +48,15 @@ def pieces(lo: int, hi: int) -> Iterator[tuple[int, int]]:
 def run_pieces(compute: Callable, pixels: Callable | None, items: Sequence, nthreads: int) -> None:
     """``compute(item)`` for every item, in order, on the calling thread; then ``pixels(item)``.
 
-    The pieces' numpy work stays on one thread: its calls are short (2**14 samples), and on two
-    Python threads they contend for the GIL and ran slower than on one (stepped axis, 32.5123 Hz:
-    26.4 against 36.7 ns per sample; ``validate/benchmark_pointing.py``).  With ``nthreads`` > 1
-    the pixels of each piece go to a second thread as soon as it is computed (``ducc0.healpix``
-    releases the GIL), so they overlap the numpy work of the next piece; ``pixels`` gets the
-    threads it may use besides.  The results do not depend on the threads.
+    The pieces' numpy work stays on one thread: its calls are short (2**14 samples), and spread
+    over two Python threads they contended for the GIL and ran slower than on one
+    (``validate/benchmark_pointing.py``, 2.8e6 samples, 2026-12-16: 32.5123 Hz stepped axis 26.6 ns
+    per sample on one thread, 31.6-32.8 on two; continuous axis 50.2 against 61.5-63.0).  With
+    ``nthreads`` > 1 the pixels of each piece go to a second thread as soon as it is computed
+    (``ducc0.healpix`` releases the GIL), overlapping the numpy work of the next piece; ``pixels``
+    gets the threads it may use besides.  With pixels, two threads took as long as before
+    (37.9-40.8 ns per sample before, 37.7-39.1 after, stepped; the continuous axis within its
+    noise).  The results do not depend on the threads.
     """
     if pixels is None or nthreads <= 1 or len(items) <= 1:
         for item in items:
