@@ -444,8 +444,7 @@ class PlanckScan:
         # q and -q are the same rotation: align each knot's sign with the segment's first knot
         # (depends on the two knots only, so any chunking gives the same bits)
         flip = np.where(np.einsum("ij,ij->i", ab[:-1, 0], ab[1:, 0]) < 0.0, -1.0, 1.0)
-        # one contiguous column per (A or B, component): np.take on them is ~2x faster than fancy
-        # indexing of the (n, 2, 4) array
+        # one contiguous column per (A or B, component)
         start = [np.ascontiguousarray(ab[:-1, h, a]) for h in range(2) for a in range(4)]
         step = [np.ascontiguousarray(ab[1:, h, a] * flip - ab[:-1, h, a]) for h in range(2) for a in range(4)]
 
@@ -456,16 +455,25 @@ class PlanckScan:
             j = np.minimum(np.floor(x).astype(np.int64), j1 - 1)
             f = x - j
             j -= j0
+            # j never decreases: each run of one knot interval is one value of the knot tables, spread
+            # by np.repeat (~0.3 ns per sample here, against ~0.6 for np.take of each sample's own index)
+            first = np.flatnonzero(np.concatenate(([True], j[1:] != j[:-1])))
+            counts = np.diff(np.append(first, j.size))
+            knots = j[first]
+
+            def spread(table: NDArray[np.float64]) -> NDArray[np.float64]:
+                return np.repeat(table[knots], counts)
+
             c, sn = self._half.cos_sin(lo, hi)
             comps = []
             for a in range(4):
-                qa = np.take(step[a], j)
+                qa = spread(step[a])
                 qa *= f
-                qa += np.take(start[a], j)
+                qa += spread(start[a])
                 qa *= c
-                qb = np.take(step[4 + a], j)
+                qb = spread(step[4 + a])
                 qb *= f
-                qb += np.take(start[4 + a], j)
+                qb += spread(start[4 + a])
                 qb *= sn
                 qa += qb
                 comps.append(qa)
