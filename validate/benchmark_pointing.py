@@ -14,7 +14,10 @@ the machine's speed drifts, so alternate the two and keep the fastest of each.
   axis and 32.5 Hz on the continuous axis; ns per sample, fastest of ``--repeat``.
 * ``pieces``: one piece's worth of each per-sample operation on 2**14 random pointings, one thread:
   ``quaternion_to_pointing`` (numpy), ``ducc0.misc.quat2ptg`` (1 and 2 threads; another quaternion
-  convention, timed only), ``ducc0.healpix`` ang2pix, and numpy's cos + sin.
+  convention, timed only), ``ducc0.healpix`` ang2pix, and numpy's cos + sin; and
+  ``ducc0.pointingprovider.PointingProvider.get_rotated_quaternions`` (1 and 2 threads) on a mission
+  chunk's 2.8e6 samples: slerp between satellite quaternions and one detector rotation, the
+  quaternions that ``quat2ptg`` would then convert (timed only).
 """
 from __future__ import annotations
 
@@ -78,7 +81,21 @@ def pieces(repeat: int, nside: int, seed: int = 1) -> dict:
     def per_sample(fn) -> float:
         return fastest(lambda: [fn() for _ in range(calls)], repeat) / (calls * n) * 1e9
 
+    # ducc0's PointingProvider: satellite quaternions (x, y, z, w) at 1 Hz, slerped to the samples and
+    # rotated by one detector quaternion; timed on 2.8e6 samples (a mission chunk), as a mission would call it
+    big = 2_800_000
+    sat = rng.normal(size=(4096, 4))
+    sat /= np.linalg.norm(sat, axis=1)[:, None]
+    det = np.array([0.1, 0.2, 0.3, 0.9]) / np.linalg.norm([0.1, 0.2, 0.3, 0.9])
+    quats = np.empty((big, 4))
+    providers = {nt: ducc0.pointingprovider.PointingProvider(0.0, 1.0, sat, nthreads=nt) for nt in (1, 2)}
+
+    def provider(nt: int) -> float:
+        return fastest(lambda: providers[nt].get_rotated_quaternions(0.0, 32.5, det, out=quats), repeat) / big * 1e9
+
     return {"quaternion_to_pointing (numpy)": per_sample(lambda: quaternion_to_pointing(w, x, y, z, out=out)),
+            "ducc0 PointingProvider.get_rotated_quaternions, 1 thread": provider(1),
+            "ducc0 PointingProvider.get_rotated_quaternions, 2 threads": provider(2),
             "ducc0.misc.quat2ptg, 1 thread": per_sample(lambda: ducc0.misc.quat2ptg(xyzw, nthreads=1, out=out)),
             "ducc0.misc.quat2ptg, 2 threads": per_sample(lambda: ducc0.misc.quat2ptg(xyzw, nthreads=2, out=out)),
             f"ducc0.healpix ang2pix (nside {nside})": per_sample(lambda: hb.ang2pix(ptg[:, :2], out=pix)),
@@ -100,7 +117,7 @@ def main() -> None:
     for name, row in res["pointing_ns_per_sample"].items():
         print(f"{name:<42}" + "  ".join(f"{k}: {v:5.1f}" for k, v in row.items()))
     for name, v in res["pieces_ns_per_sample"].items():
-        print(f"{name:<42}{v:6.1f} ns/sample")
+        print(f"{name:<58}{v:6.1f} ns/sample")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     write_json(args.json, res)
     print(f"wrote {args.json}")
