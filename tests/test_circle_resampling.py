@@ -120,27 +120,34 @@ def _assert_same_pointing_and_hits(path_a, path_b, res_a, res_b, scan):
 
 
 # ------------------------------------------------------------------ the band limit, on analytic circles
+def _analytic_circles(rng, lmax):
+    """g(w) -> (len(lmax), w.size): g_k = sum_{m <= lmax[k]} a_m cos(m w) + b_m sin(m w), random a, b."""
+    coef = [rng.normal(size=(2, L + 1)) for L in lmax]
+
+    def g(w):
+        rows = []
+        for L, (a, b) in zip(lmax, coef):
+            m = np.arange(L + 1)
+            rows.append(np.cos(np.outer(w, m)) @ a + np.sin(np.outer(w, m)) @ b)
+        return np.stack(rows)
+
+    return g
+
+
 def test_band_limited_circle_is_reproduced_and_one_mode_less_is_not():
     # g = sum_{m <= L} a_m cos(m w) + b_m sin(m w) from 2L + 1 (or more) phases, read at arbitrary phases:
     # exact up to the nufft's epsilon (bound: epsilon * sum |c_m| <= 1e-6 sqrt(2L + 1) max|g| = 7e-6 max|g|
     # at L = 24; tolerance 1e-5).  Cutting the band at L - 1 loses the top mode: an order-one error.
     rng = np.random.default_rng(1)
     lmax = [24, 24, 11]
-    coef = [rng.normal(size=(2, L + 1)) for L in lmax]
-
-    def g(k, w):
-        m = np.arange(lmax[k] + 1)
-        return np.cos(np.outer(w, m)) @ coef[k][0] + np.sin(np.outer(w, m)) @ coef[k][1]
-
+    g = _analytic_circles(rng, lmax)
     phases = rng.uniform(-3.0, 9.0, 2000)
-    want = np.stack([g(k, phases) for k in range(3)])
+    want = g(phases)
     for n in (2 * 24 + 1, circle_spec(24).n_phase, 3 * 24):
-        grid = 2.0 * np.pi * np.arange(n) / n
-        got = resample_circles(np.stack([g(k, grid) for k in range(3)]), lmax, phases)
+        got = resample_circles(g(2.0 * np.pi * np.arange(n) / n), lmax, phases)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-5 * np.max(np.abs(want)))
     n = circle_spec(24).n_phase
-    short = resample_circles(np.stack([g(k, 2.0 * np.pi * np.arange(n) / n) for k in range(3)]), [23, 23, 10],
-                             phases)
+    short = resample_circles(g(2.0 * np.pi * np.arange(n) / n), [23, 23, 10], phases)
     assert np.max(np.abs(short - want)) > 1e-2 * np.max(np.abs(want))
 
 
@@ -148,25 +155,19 @@ def test_one_resampler_serves_every_shift():
     # CircleResampler on fixed phases w_j, read at w_j + shift for shifts of any size (a period's first
     # sample's phase): against the analytic circle at w_j + shift, within the same nufft bound as above
     # (1e-5 of the peak); a shift of the wrong sign (e^{-i m shift}) errs by order one
-    rng = np.random.default_rng(5)
     lmax = [24, 11, 24]
-    coef = [rng.normal(size=(2, L + 1)) for L in lmax]
-
-    def g(k, w):
-        m = np.arange(lmax[k] + 1)
-        return np.cos(np.outer(w, m)) @ coef[k][0] + np.sin(np.outer(w, m)) @ coef[k][1]
-
+    g = _analytic_circles(np.random.default_rng(5), lmax)
     n_grid = circle_spec(24).n_phase
-    circles = np.stack([g(k, 2.0 * np.pi * np.arange(n_grid) / n_grid) for k in range(3)])
+    circles = g(2.0 * np.pi * np.arange(n_grid) / n_grid)
     phases = np.mod(2.0 * np.pi * np.arange(3000) / 97.3, 2.0 * np.pi)  # a time line's phases, 97.3 per spin
     resampler = CircleResampler(phases, 24)
     for shift, n in ((0.0, 3000), (1.234, 2999), (2.0 * np.pi - 1e-3, 1500), (41.7, 10)):
-        want = np.stack([g(k, phases[:n] + shift) for k in range(3)])
+        want = g(phases[:n] + shift)
         got = resampler(circles, lmax, shift, n)
         assert got.shape == (3, n)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-5 * np.max(np.abs(want)))
         if shift:
-            wrong = np.stack([g(k, phases[:n] - shift) for k in range(3)])
+            wrong = g(phases[:n] - shift)
             assert np.max(np.abs(got - wrong)) > 1e-2 * np.max(np.abs(want))
     with pytest.raises(ValueError, match="band limit of 24"):
         resampler(circles[1:2], [11])
