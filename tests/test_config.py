@@ -128,9 +128,9 @@ def test_written_back_resolved_paths_round_trip(tmp_path):
 def test_relative_paths_resolved_against_config_dir(tmp_path, monkeypatch):
     cfg_dir = tmp_path / "configs"
     cfg_dir.mkdir()
-    path = write(cfg_dir / "mine.toml", '[beam]\nmain = "grasp/main.grd"\n'
-                 'intermediate = "../inter.cut"\nfar = "/abs/far.cut"\n'
-                 '[sky]\nsource = "sky.fits.gz"\n')
+    write(cfg_dir / "mine.toml", '[beam]\nmain = "grasp/main.grd"\n'
+          'intermediate = "../inter.cut"\nfar = "/abs/far.cut"\n'
+          '[sky]\nsource = "sky.fits.gz"\n')
     monkeypatch.chdir(tmp_path)  # the working directory must not matter
     cfg = load_config(Path("configs") / "mine.toml")
     assert cfg.beam.main == str((cfg_dir / "grasp" / "main.grd").resolve())

@@ -5,7 +5,7 @@ import h5py
 import numpy as np
 import pytest
 
-from gsc_harmonic.io.hdf5_chunks import deflate_pipeline, write_1d
+from gsc_harmonic.io.hdf5_chunks import chunk_pipeline, write_1d
 
 
 @pytest.fixture(scope="module")
@@ -14,48 +14,91 @@ def pool():
         yield p
 
 
-@pytest.mark.parametrize("dtype, shuffle, level", [(np.float32, True, 1), (np.float64, False, 4)])
+@pytest.mark.parametrize("dtype, shuffle, level", [(np.float32, True, 1), (np.float64, False, 4),
+                                                   (np.float32, False, None)])
 def test_direct_chunks_read_back_through_hdf5_filters(tmp_path, pool, dtype, shuffle, level, monkeypatch):
+    """Whole chunks go through our encoding and ``write_direct_chunk``, the rest through HDF5; the file reads back.
+
+    ``level`` None: a chunked dataset without filters (the chunk's bytes as they are).
+    """
     import gsc_harmonic.io.hdf5_chunks as hc
 
-    deflated = []  # start of every chunk compressed by our pipeline rather than HDF5's
-    real = hc._deflate
-    monkeypatch.setattr(hc, "_deflate", lambda block, *a: deflated.append(block[0]) or real(block, *a))
+    encoded = []  # start of every chunk encoded by our pipeline rather than HDF5's
+    real = hc._encode
+    monkeypatch.setattr(hc, "_encode", lambda block, *a: encoded.append(block[0]) or real(block, *a))
     rng = np.random.default_rng(5)
     data = np.cumsum(rng.normal(size=1050))  # float64, cast on write like an ordinary assignment
+    filters = {} if level is None else dict(compression="gzip", compression_opts=level, shuffle=shuffle)
     with h5py.File(tmp_path / "a.h5", "w") as f:
-        ds = f.create_dataset("x", shape=(1050,), dtype=dtype, chunks=(100,), compression="gzip",
-                              compression_opts=level, shuffle=shuffle, fillvalue=np.nan)
-        assert deflate_pipeline(ds) == (shuffle, level)
-        # unaligned start and end (partial chunks the ordinary way), whole chunks on threads,
+        ds = f.create_dataset("x", shape=(1050,), dtype=dtype, chunks=(100,), fillvalue=np.nan, **filters)
+        assert chunk_pipeline(ds) == (shuffle, level)
+        # unaligned start and end (partial chunks the ordinary way), whole chunks directly,
         # then the rest including the dataset's short last chunk
         write_1d(ds, 37, data[37:812], pool)
         write_1d(ds, 0, data[:37], pool)
         write_1d(ds, 812, data[812:], pool)
         # the whole chunks [100, 800) of the first write and [900, 1000) of the last went through
         # write_direct_chunk; the partial ones (and the short last chunk) through HDF5
-        assert sorted(deflated) == sorted(data[np.r_[100:800:100, 900]])
-        # a chunk's stored bytes are a zlib stream of the (shuffled) values: HDF5's deflate format
+        assert sorted(encoded) == sorted(data[np.r_[100:800:100, 900]])
+        # a chunk's stored bytes are a zlib stream of the (shuffled) values (HDF5's deflate format),
+        # or the values themselves
         mask, raw = ds.id.read_direct_chunk((200,))
         assert mask == 0
     with h5py.File(tmp_path / "a.h5", "r") as f:
         back = f["x"][()]
     np.testing.assert_array_equal(back, data.astype(dtype))  # bit for bit: a lossless pipeline
     import zlib
-    values = np.frombuffer(zlib.decompress(raw), dtype=np.uint8)
+    values = np.frombuffer(raw if level is None else zlib.decompress(raw), dtype=np.uint8)
     if shuffle:
         values = values.reshape(np.dtype(dtype).itemsize, -1).T.copy()
     np.testing.assert_array_equal(values.view(dtype).ravel(), data[200:300].astype(dtype))
+
+
+def test_no_filter_takes_the_direct_path_without_a_pool(tmp_path):
+    data = np.arange(350.0)
+    with h5py.File(tmp_path / "d.h5", "w") as f:
+        plain = f.create_dataset("plain", shape=(350,), dtype=np.float32, chunks=(100,))
+        gz = f.create_dataset("gz", shape=(350,), dtype=np.float32, chunks=(100,), compression="gzip")
+        write_1d(plain, 0, data)
+        write_1d(gz, 0, data)  # no pool: HDF5 compresses
+        np.testing.assert_array_equal(plain[()], data)
+        np.testing.assert_array_equal(gz[()], data)
 
 
 def test_other_pipelines_take_the_ordinary_write(tmp_path, pool):
     data = np.arange(300.0)
     with h5py.File(tmp_path / "b.h5", "w") as f:
         lzf = f.create_dataset("lzf", shape=(300,), dtype=np.float32, chunks=(100,), compression="lzf")
-        plain = f.create_dataset("plain", shape=(300,), dtype=np.float64, chunks=(100,))
+        plain = f.create_dataset("plain", shape=(300,), dtype=np.float64, chunks=(100,), fletcher32=True)
         two_d = f.create_dataset("two_d", shape=(3, 100), dtype=np.float64, chunks=(1, 100), compression="gzip")
-        assert deflate_pipeline(lzf) is None and deflate_pipeline(plain) is None and deflate_pipeline(two_d) is None
+        contiguous = f.create_dataset("contiguous", shape=(300,), dtype=np.float64)
+        assert all(chunk_pipeline(d) is None for d in (lzf, plain, two_d, contiguous))
         write_1d(lzf, 0, data, pool)
         write_1d(plain, 50, data[50:], pool)
+        write_1d(contiguous, 0, data, pool)
+        np.testing.assert_array_equal(contiguous[()], data)
         np.testing.assert_array_equal(lzf[()], data)
         np.testing.assert_array_equal(plain[50:], data[50:])
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")  # 1e39 -> inf, on purpose
+def test_float_casts_are_numpys_on_every_path(tmp_path, pool):
+    """float64 -> float32 is numpy's IEEE cast whichever path a value takes (whole chunk, partial, plain).
+
+    The value just above FLT_MAX that rounds to FLT_MAX is where HDF5's own conversion differs
+    (it gives inf); the other edge values (ties, subnormals, overflow, inf, nan, -0) agree.
+    """
+    edge = np.array([3.4028235e38, 1 + 2.0 ** -24, 1 + 3 * 2.0 ** -24, 1e-40, 1e-46, 1e39, -np.inf, np.nan, -0.0])
+    data = np.random.default_rng(2).normal(size=350)
+    for at in (10, 150, 340):  # the first and last lie in partial chunks, the middle in a whole one
+        data[at:at + edge.size] = edge
+    want = data.astype(np.float32)
+    assert want[10] == np.finfo(np.float32).max  # IEEE round to nearest, not inf
+    with h5py.File(tmp_path / "c.h5", "w") as f:
+        gz = f.create_dataset("gz", shape=(350,), dtype=np.float32, chunks=(100,), compression="gzip", shuffle=True)
+        plain = f.create_dataset("plain", shape=(350,), dtype=np.float32, chunks=(100,))
+        write_1d(gz, 5, data[5:], pool)
+        write_1d(gz, 0, data[:5], pool)
+        write_1d(plain, 0, data, pool)
+        for ds in (gz, plain):
+            assert ds[()].tobytes() == want.tobytes(), ds.name

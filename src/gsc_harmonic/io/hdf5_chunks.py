@@ -1,4 +1,4 @@
-"""Writing 1-D gzip-compressed HDF5 datasets with the compression spread over threads.
+"""Writing 1-D HDF5 time lines chunk by chunk, with the compression spread over threads.
 
 HDF5 runs its filter pipeline (shuffle, deflate) on the calling thread, so
 writing a compressed time line occupies one core while the others wait.  For
@@ -6,12 +6,17 @@ the whole HDF5 chunks a write covers, :func:`write_1d` does the pipeline's work
 itself on a thread pool (numpy's byte shuffle and :func:`zlib.compress` both
 release the GIL) and stores the results with ``write_direct_chunk``; the file
 is the one HDF5 would have written, read back by any HDF5 reader through the
-dataset's own filters.  Parts of the range that only partly cover a chunk, and
-datasets with any other pipeline, go through the ordinary ``ds[k0:k1] = data``.
+dataset's own filters.  A chunked dataset without filters takes the same path
+with the chunk's bytes as they are (on the calling thread): that skips HDF5's
+chunk cache, ~1.5 ns per float32 sample (``validate/benchmark_tod_write.py``).
+Parts of the range that only partly cover a chunk, and datasets with any other
+pipeline, go through the ordinary ``ds[k0:k1] = data``.
 
-The pipelines handled are exactly the HDF5 deflate filter (``H5Z_FILTER_DEFLATE``,
-a zlib stream at the dataset's level), optionally preceded by the shuffle filter
-(``H5Z_FILTER_SHUFFLE``: byte j of every element, j = 0 ... itemsize - 1, in turn).
+The pipelines handled are exactly: no filter; the HDF5 deflate filter
+(``H5Z_FILTER_DEFLATE``, a zlib stream at the dataset's level), optionally preceded
+by the shuffle filter (``H5Z_FILTER_SHUFFLE``: byte j of every element,
+j = 0 ... itemsize - 1, in turn).  Every value is cast to the dataset's dtype by numpy
+(IEEE round to nearest) whichever path it takes.
 """
 from __future__ import annotations
 
@@ -21,19 +26,24 @@ from concurrent.futures import Executor
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["write_1d", "deflate_pipeline"]
+__all__ = ["write_1d", "chunk_pipeline"]
 
 _H5Z_FILTER_DEFLATE = 1
 _H5Z_FILTER_SHUFFLE = 2
 
 
-def deflate_pipeline(ds) -> tuple[bool, int] | None:
-    """``(shuffle, level)`` when the 1-D chunked dataset ``ds`` has the pipeline [shuffle,] deflate, else None."""
+def chunk_pipeline(ds) -> tuple[bool, int | None] | None:
+    """The pipeline of a 1-D chunked numeric dataset that :func:`write_1d` encodes itself, else None.
+
+    ``(shuffle, level)`` for [shuffle,] deflate at ``level``; ``(False, None)`` for no filter at all.
+    """
     if ds.ndim != 1 or ds.chunks is None or ds.dtype.byteorder not in ("=", "<", "|") or ds.dtype.kind not in "fiu":
         return None
     plist = ds.id.get_create_plist()
     filters = [plist.get_filter(i) for i in range(plist.get_nfilters())]
     ids = [flt[0] for flt in filters]
+    if not ids:
+        return False, None
     if ids == [_H5Z_FILTER_DEFLATE]:
         shuffle = False
     elif ids == [_H5Z_FILTER_SHUFFLE, _H5Z_FILTER_DEFLATE]:
@@ -44,47 +54,77 @@ def deflate_pipeline(ds) -> tuple[bool, int] | None:
     return shuffle, level
 
 
-def _deflate(block: NDArray, dtype: np.dtype, shuffle: bool, level: int) -> bytes:
+def _encode(block: NDArray, dtype: np.dtype, shuffle: bool, level: int | None, out: NDArray | None = None):
+    """The stored bytes of one whole chunk: ``block`` cast to ``dtype``, [shuffled,] [deflated].
+
+    Without deflate, into ``out`` (a reused buffer of the chunk's dtype and length) when given.
+    """
+    if level is None and out is not None:
+        np.copyto(out, block, casting="unsafe")
+        return out
     raw = np.ascontiguousarray(block, dtype=dtype)
+    if level is None:
+        return raw
     if shuffle and raw.itemsize > 1:
         raw = np.ascontiguousarray(raw.view(np.uint8).reshape(-1, raw.itemsize).T)
     return zlib.compress(raw, level)
 
 
+def _assign(ds, k0: int, data: NDArray) -> None:
+    """``ds[k0:k0 + len(data)] = data``; a float array of another float dtype cast by numpy first.
+
+    numpy's cast is vectorised and IEEE round to nearest, the cast of the direct path
+    (:func:`_encode`), so a value is stored with the same bits whichever path it takes.  HDF5's
+    own conversion runs element by element on the calling thread, ~1 ns more per float64 -> float32
+    sample (``validate/benchmark_tod_write.py``), and agrees except in the half ulp above FLT_MAX,
+    which it turns into inf where IEEE rounding gives FLT_MAX.
+    """
+    if data.dtype != ds.dtype and data.dtype.kind == "f" and ds.dtype.kind == "f":
+        data = data.astype(ds.dtype)
+    ds[k0:k0 + data.shape[0]] = data
+
+
 def write_1d(ds, k0: int, data: NDArray, pool: Executor | None = None) -> None:
-    """``ds[k0:k0 + len(data)] = data``, compressing the whole chunks it covers on ``pool``'s threads.
+    """``ds[k0:k0 + len(data)] = data``, storing the whole chunks it covers directly (compressed on ``pool``).
 
     Parameters
     ----------
     ds : h5py.Dataset
-        1-D dataset; only a chunked [shuffle,] deflate numeric dataset in native byte
-        order takes the threaded path (:func:`deflate_pipeline`), any other one is
-        written the ordinary way.
+        1-D dataset; a chunked numeric dataset in native byte order without filters, or
+        with [shuffle,] deflate (and a ``pool``), takes the direct path (:func:`chunk_pipeline`);
+        any other one is written the ordinary way.
     k0 : int
         First element written.
     data : array (n,)
-        Values, cast to the dataset's dtype (as an ordinary write does).
+        Values, cast to the dataset's dtype (as an ordinary write does; float to float by numpy,
+        :func:`_assign`).
     pool : Executor, optional
-        Threads for the compression; ``None``: the ordinary write.
+        Threads for the compression; ``None``: a compressed dataset is written the ordinary way.
     """
     data = np.asarray(data)
     k0, k1 = int(k0), int(k0) + data.shape[0]
-    pipe = deflate_pipeline(ds) if pool is not None else None
+    pipe = chunk_pipeline(ds)
+    if pipe is not None and pipe[1] is not None and pool is None:
+        pipe = None
     if pipe is None or k1 <= k0:
-        ds[k0:k1] = data
+        _assign(ds, k0, data)
         return
     shuffle, level = pipe
     size = int(ds.chunks[0])
     first, last = -(-k0 // size), k1 // size  # chunks [first, last) lie wholly inside [k0, k1)
     if last <= first:
-        ds[k0:k1] = data
+        _assign(ds, k0, data)
         return
     a, b = first * size, last * size
     if a > k0:
-        ds[k0:a] = data[:a - k0]
+        _assign(ds, k0, data[:a - k0])
     if k1 > b:
-        ds[b:k1] = data[b - k0:]
+        _assign(ds, b, data[b - k0:])
     starts = range(a, b, size)
-    payloads = pool.map(lambda s: _deflate(data[s - k0:s - k0 + size], ds.dtype, shuffle, level), starts)
+    if level is None:  # the bytes as they are: one reused buffer (HDF5 has taken them when the call returns)
+        buf = np.empty(size, dtype=ds.dtype)
+        payloads = (_encode(data[s - k0:s - k0 + size], ds.dtype, shuffle, level, buf) for s in starts)
+    else:
+        payloads = pool.map(lambda s: _encode(data[s - k0:s - k0 + size], ds.dtype, shuffle, level), starts)
     for s, payload in zip(starts, payloads):
         ds.id.write_direct_chunk((s,), payload, filter_mask=0)
