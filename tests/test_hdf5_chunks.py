@@ -102,3 +102,15 @@ def test_float_casts_are_numpys_on_every_path(tmp_path, pool):
         write_1d(plain, 0, data, pool)
         for ds in (gz, plain):
             assert ds[()].tobytes() == want.tobytes(), ds.name
+
+
+def test_other_kinds_keep_hdf5s_conversion(tmp_path, pool):
+    """int64 into int32 goes through HDF5 (which clips), not numpy's cast (which would wrap)."""
+    data = np.array([2 ** 40, -2 ** 40, 7] * 100, dtype=np.int64)
+    with h5py.File(tmp_path / "e.h5", "w") as f:
+        ours = f.create_dataset("ours", shape=(300,), dtype=np.int32, chunks=(100,))
+        hdf5 = f.create_dataset("hdf5", shape=(300,), dtype=np.int32, chunks=(100,))
+        write_1d(ours, 0, data, pool)
+        hdf5[:] = data
+        np.testing.assert_array_equal(ours[()], hdf5[()])
+        assert ours[0] != np.int64(2 ** 40).astype(np.int32)  # HDF5 did not wrap

@@ -7,8 +7,9 @@ itself on a thread pool (numpy's byte shuffle and :func:`zlib.compress` both
 release the GIL) and stores the results with ``write_direct_chunk``; the file
 is the one HDF5 would have written, read back by any HDF5 reader through the
 dataset's own filters.  A chunked dataset without filters takes the same path
-with the chunk's bytes as they are (on the calling thread): that skips HDF5's
-chunk cache, ~1.5 ns per float32 sample (``validate/benchmark_tod_write.py``).
+with the chunk's bytes as they are (on the calling thread), past HDF5's chunk
+cache and its element-wise type conversion: a float64 time line into a float32
+dataset took 2.1 instead of 2.9 ns per sample (``validate/benchmark_tod_write.py``).
 Parts of the range that only partly cover a chunk, and datasets with any other
 pipeline, go through the ordinary ``ds[k0:k1] = data``.
 
@@ -75,9 +76,8 @@ def _assign(ds, k0: int, data: NDArray) -> None:
 
     numpy's cast is vectorised and IEEE round to nearest, the cast of the direct path
     (:func:`_encode`), so a value is stored with the same bits whichever path it takes.  HDF5's
-    own conversion runs element by element on the calling thread, ~1 ns more per float64 -> float32
-    sample (``validate/benchmark_tod_write.py``), and agrees except in the half ulp above FLT_MAX,
-    which it turns into inf where IEEE rounding gives FLT_MAX.
+    own conversion runs element by element on the calling thread and agrees except in the half
+    ulp above FLT_MAX, which it turns into inf where IEEE rounding gives FLT_MAX.
     """
     if data.dtype != ds.dtype and data.dtype.kind == "f" and ds.dtype.kind == "f":
         data = data.astype(ds.dtype)
@@ -91,8 +91,9 @@ def write_1d(ds, k0: int, data: NDArray, pool: Executor | None = None) -> None:
     ----------
     ds : h5py.Dataset
         1-D dataset; a chunked numeric dataset in native byte order without filters, or
-        with [shuffle,] deflate (and a ``pool``), takes the direct path (:func:`chunk_pipeline`);
-        any other one is written the ordinary way.
+        with [shuffle,] deflate (and a ``pool``), takes the direct path (:func:`chunk_pipeline`)
+        for ``data`` of its dtype or, float to float, of another; anything else is written the
+        ordinary way.
     k0 : int
         First element written.
     data : array (n,)
@@ -104,8 +105,9 @@ def write_1d(ds, k0: int, data: NDArray, pool: Executor | None = None) -> None:
     data = np.asarray(data)
     k0, k1 = int(k0), int(k0) + data.shape[0]
     pipe = chunk_pipeline(ds)
-    if pipe is not None and pipe[1] is not None and pool is None:
-        pipe = None
+    same_kind = data.dtype == ds.dtype or (data.dtype.kind == "f" and ds.dtype.kind == "f")
+    if pipe is not None and ((pipe[1] is not None and pool is None) or not same_kind):
+        pipe = None  # HDF5's own filters, or its conversion of other kinds (e.g. int to a narrower int)
     if pipe is None or k1 <= k0:
         _assign(ds, k0, data)
         return
