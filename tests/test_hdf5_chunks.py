@@ -54,13 +54,20 @@ def test_direct_chunks_read_back_through_hdf5_filters(tmp_path, pool, dtype, shu
     np.testing.assert_array_equal(values.view(dtype).ravel(), data[200:300].astype(dtype))
 
 
-def test_no_filter_takes_the_direct_path_without_a_pool(tmp_path):
+def test_no_filter_takes_the_direct_path_without_a_pool(tmp_path, monkeypatch):
+    import gsc_harmonic.io.hdf5_chunks as hc
+
+    encoded = []
+    real = hc._encode
+    monkeypatch.setattr(hc, "_encode", lambda block, *a: encoded.append(block[0]) or real(block, *a))
     data = np.arange(350.0)
     with h5py.File(tmp_path / "d.h5", "w") as f:
         plain = f.create_dataset("plain", shape=(350,), dtype=np.float32, chunks=(100,))
         gz = f.create_dataset("gz", shape=(350,), dtype=np.float32, chunks=(100,), compression="gzip")
         write_1d(plain, 0, data)
+        assert encoded == [0.0, 100.0, 200.0]  # the three whole chunks, directly
         write_1d(gz, 0, data)  # no pool: HDF5 compresses
+        assert len(encoded) == 3
         np.testing.assert_array_equal(plain[()], data)
         np.testing.assert_array_equal(gz[()], data)
 
