@@ -189,7 +189,7 @@ class CircleResampler:
         nf = circles.shape[0]
         lm = np.asarray(lmax, dtype=np.int64)
         if lm.shape != (nf,):
-            raise ValueError(f"resample_circles: {nf} circles but {lm.size} band limits")
+            raise ValueError(f"CircleResampler: {nf} circles but {lm.size} band limits")
         if nf and int(lm.max()) != self.top:
             raise ValueError(f"CircleResampler: planned for a band limit of {self.top}, got lmax {lm.tolist()}")
         n = self.phases.size if n is None else int(n)
