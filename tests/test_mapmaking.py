@@ -5,7 +5,7 @@ import healpy as hp
 import numpy as np
 import pytest
 
-from gsc_harmonic.maps.binning import coadd, pixel_of_pointing
+from gsc_harmonic.maps.binning import RunningMaps, coadd, pixel_of_pointing
 
 
 @pytest.fixture
@@ -90,3 +90,41 @@ def test_pixel_of_pointing(rng):
         pixel_of_pointing(np.array([4.0]), np.array([0.0]), nside)
     with pytest.raises(ValueError, match="power of 2"):
         pixel_of_pointing(0.1, 0.1, 30)
+
+
+def test_pixel_of_pointing_accepts_both_poles():
+    # theta in [0, pi] is closed at both ends: the poles are the first and last RING rings, 4 pixels each
+    nside = 4
+    npix = hp.nside2npix(nside)
+    assert pixel_of_pointing(0.0, 1.0, nside) in range(4)
+    south = pixel_of_pointing(np.array([np.pi, np.pi]), np.array([1.0, 4.0]), nside)
+    assert np.all((south >= npix - 4) & (south < npix))
+    np.testing.assert_array_equal(south, hp.ang2pix(nside, np.pi, np.array([1.0, 4.0])))
+    with pytest.raises(ValueError, match=r"\[0, pi\]"):
+        pixel_of_pointing(np.nextafter(np.pi, 4.0), 0.0, nside)
+
+
+def test_running_maps_accumulate_chunks_like_one_sample_loop(rng):
+    # chunks of any size, then one chunk whose samples stand for 3 spins summed (repeat) counted twice
+    # (weight): the reference is a plain per-sample loop (np.add.at), sums / hits
+    nside, names = 2, ["main", "far"]
+    npix = hp.nside2npix(nside)
+    running = RunningMaps(names, nside)
+    ref_sums, ref_hits = np.zeros((2, npix)), np.zeros(npix, np.int64)
+    for n, weight, repeat in ((50, 1, 1), (1, 1, 1), (120, 1, 1), (40, 2, 3)):
+        pix = rng.integers(0, npix - 8, n)  # the last 8 pixels unobserved
+        vals = {k: rng.normal(size=n) for k in names}
+        running.add(pix, vals, weight=weight, repeat=repeat)
+        for i, k in enumerate(names):
+            np.add.at(ref_sums[i], pix, weight * vals[k])
+        np.add.at(ref_hits, pix, weight * repeat)
+    np.testing.assert_array_equal(running.hits, ref_hits)
+    maps = running.maps()
+    assert list(maps) == names
+    seen = ref_hits > 0
+    assert seen.sum() > 30 and not seen[-8:].any()
+    for i, k in enumerate(names):
+        # sums of <= ~10 O(1) terms in another order: 1e-13 is far above their round-off and far below
+        # a lost chunk (an order-one change of the mean)
+        np.testing.assert_allclose(maps[k][seen], ref_sums[i][seen] / ref_hits[seen], rtol=0, atol=1e-13)
+        assert np.all(maps[k][~seen] == hp.UNSEEN)
