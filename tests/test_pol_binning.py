@@ -248,3 +248,42 @@ def test_blocked_sums_equal_a_sample_by_sample_sum(rng, npix, m):
     # their round-off (~1e-14) and far below a dropped block (~1/9 of every sum) or a swapped c, s
     np.testing.assert_allclose(ata, ref_ata, rtol=0, atol=1e-12 * np.abs(ref_ata).max())
     np.testing.assert_allclose(atd, ref_atd, rtol=0, atol=1e-12 * np.abs(ref_atd).max())
+
+
+def test_threshold_one_half_is_allowed_and_solves_ideal_pixels():
+    # rcond <= 1/2 always, = 1/2 for uniformly spread 2 psi: psi = 0, pi/4, pi/2, 3 pi/4 give sum a a^T =
+    # diag(4, 2, 2) exactly (written here by hand), rcond = 2/4.  "Solved iff rcond >= threshold" and the
+    # threshold's range (0, 1/2] must then solve it at 1/2; diag(4, 2, 1.5) (rcond 3/8) stays UNSEEN.
+    t, q, u = 1.5, -0.25, 0.75
+    ata = np.array([[4.0, 0.0, 0.0, 2.0, 0.0, 2.0], [4.0, 0.0, 0.0, 2.0, 0.0, 1.5]]).T
+    atd = np.array([[4 * t, 2 * q, 2 * u], [4 * t, 2 * q, 1.5 * u]]).T[None]   # sum d, sum d c, sum d s
+    iqu, rcond = solve_iqu(ata, atd, rcond_threshold=0.5)
+    assert rcond[0] == 0.5 and rcond[1] == pytest.approx(0.375, rel=1e-14)
+    np.testing.assert_allclose(iqu[0, :, 0], [t, q, u], rtol=0, atol=1e-15)  # a diagonal solve: exact
+    assert np.all(iqu[0, :, 1] == hp.UNSEEN)
+    running = RunningPolMaps(["a"], 1, rcond_threshold=0.5)
+    assert running.rcond_threshold == 0.5
+
+
+def test_running_pol_maps_use_their_own_threshold(rng):
+    # three angles 0, delta, 2 delta (rcond ~ delta^4 / 4) on 40 pixels straddling 1e-2 and the default
+    # 1e-3; added in two chunks, RunningPolMaps(rcond_threshold=1e-2) must solve exactly the pixels whose
+    # rcond (numpy.linalg.cond of the hand-built matrix) is >= 1e-2, with the model's T, Q, U
+    t, q, u = rng.normal(size=(3, NPIX))
+    deltas = np.geomspace(0.1, 1.0, 40)
+    angles = [np.array([0.0, d, 2 * d, 0.0, d, 2 * d]) for d in deltas]
+    pixels = np.concatenate([np.full(6, p) for p in range(40)])
+    psi = np.concatenate(angles)
+    values = _signal(t, q, u, pixels, psi)
+    expected = np.array([_rcond_reference(a) for a in angles])
+    assert ((expected >= 1e-3) & (expected < 1e-2)).sum() >= 5 and (expected >= 1e-2).sum() >= 5
+    running = RunningPolMaps(["main"], NSIDE, rcond_threshold=1e-2)
+    half = pixels.size // 2 + 1
+    running.add(pixels[:half], psi[:half], {"main": values[:half]})
+    running.add(pixels[half:], psi[half:], {"main": values[half:]})
+    iqu = running.maps()["main"]
+    solved = np.all(iqu != hp.UNSEEN, axis=0)
+    np.testing.assert_array_equal(solved[:40], expected >= 1e-2)
+    assert not solved[40:].any()
+    # the solve amplifies rounding by <= 1/sqrt(rcond) <= 10 here: 1e-12 is far above it, far below O(1)
+    np.testing.assert_allclose(iqu[:, solved], np.stack([t, q, u])[:, solved], rtol=0, atol=1e-12)
