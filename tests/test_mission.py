@@ -492,6 +492,44 @@ def test_state_plus_and_maps():
     assert np.all(np.delete(mp, 5, axis=1) == UNSEEN)
 
 
+
+def test_state_pol_maps_use_the_given_threshold():
+    # a polarized state holding the normal equations of three angles 0, delta, 2 delta per pixel (rcond
+    # ~ delta^4 / 4, from 2.5e-5 to 0.25); pol_maps(regions, 1e-2) solves exactly the pixels whose rcond
+    # (numpy.linalg.cond of the hand-built sum a a^T) is >= 1e-2, the default (1e-3) more of them
+    npix = 12 * NSIDE ** 2
+    deltas = np.geomspace(0.1, 1.0, 30)
+    pix = np.repeat(np.arange(30), 3)
+    psi = (deltas[:, None] * np.arange(3)).ravel()
+    t, q, u = 1.0 + np.arange(30) / 30, np.linspace(-0.3, 0.3, 30), np.linspace(0.2, -0.1, 30)
+    d = t[pix] + q[pix] * np.cos(2 * psi) + u[pix] * np.sin(2 * psi)
+    ata, atd, _ = bin_pol_streams(pix, psi, [d], npix)
+    zero = (np.zeros((1, 1, npix)), np.zeros((1, npix), dtype=np.int64), np.zeros((1, 1, 4)))
+    st = MissionState.empty(1, 1, npix, polarized=True).plus(*zero, ata, atd)
+    a = np.stack([np.ones(90), np.cos(2 * psi), np.sin(2 * psi)], 1).reshape(30, 3, 3)
+    expected = 1.0 / np.linalg.cond(np.einsum("pki,pkj->pij", a, a))
+    assert ((expected >= 1e-3) & (expected < 1e-2)).sum() >= 5 and (expected >= 1e-2).sum() >= 5
+    for threshold in (1e-2, None):
+        pm = st.pol_maps(["r"]) if threshold is None else st.pol_maps(["r"], threshold)
+        want = expected >= (1e-3 if threshold is None else threshold)
+        np.testing.assert_array_equal(pm.solved[:30], want)
+        assert not pm.solved[30:].any()
+        # three exact samples per pixel, amplification <= 1/sqrt(rcond) <= 32: 1e-11 is far below O(1)
+        np.testing.assert_allclose(pm.maps["r"][:, :30][:, want], np.stack([t, q, u])[:, want], rtol=0, atol=1e-11)
+        assert np.all(pm.maps["r"][:, :30][:, ~want] == UNSEEN)
+
+
+def test_chunk_plan_progress_positions_add_up_to_the_time_line():
+    # the progress bar's total is n_det * n_samples (stream.py); chunk c starts at n_det * (its first
+    # sample), and the chunks' steps are their time lines, n_det * (k1 - k0), on either layout
+    for plan in (_plan(), _plan(ring_set_reuse=False)):
+        assert plan.samples_before(0) == 0
+        assert plan.samples_before(plan.n_chunks) == plan.n_det * SCAN.n_samples == 2 * 3000
+        for c in range(plan.n_chunks):
+            k0, k1 = plan.samples(c)
+            assert plan.samples_before(c) == 2 * k0
+            assert plan.samples_before(c + 1) - plan.samples_before(c) == 2 * (k1 - k0)
+
 def test_layout_writer_commit_and_readers(engine, tmp_path):
     plan = _plan()
     opts = MissionConfig(chunk_periods=2, write_tod=True, write_pointing=True)
