@@ -272,3 +272,49 @@ def test_continuous_axis_and_repeating_phases_are_not_resampled(engine):
     assert mission_npoints(SCAN, True, lmax=24) == 2 * 4 * n_phase
     assert mission_npoints(SCAN, True) == mission_npoints(SCAN, False) == 2 * SCAN.n_samples  # without lmax
     assert ChunkPlan.from_scan(SCAN, MissionConfig(ring_set_reuse=False), NSIDE, lmax=24).circles is None
+
+
+def test_lowest_band_limits_keep_their_negative_modes():
+    # lmax 1 and 0 (a pair of lmax 1, a lone constant): g = a_0 + a_1 cos w + b_1 sin w needs c_{-1} as
+    # well as c_1, else half of the m = 1 term is lost; a constant needs only c_0.  Exact up to the nufft
+    # (bound epsilon sqrt(2 L + 1) max|g| = 1.7e-6 max|g|; tolerance 1e-5)
+    lmax = [1, 1, 0]
+    g = _analytic_circles(np.random.default_rng(11), lmax)
+    phases = np.random.default_rng(12).uniform(-3.0, 9.0, 500)
+    want = g(phases)
+    n = circle_spec(1).n_phase
+    assert n == 3 and circle_spec(0).n_phase == 1
+    got = resample_circles(g(2.0 * np.pi * np.arange(n) / n), lmax, phases)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-5 * np.max(np.abs(want)))
+    const = resample_circles(np.full((1, 1), 2.5), [0], phases)  # one phase holds a constant
+    np.testing.assert_allclose(const, 2.5, rtol=0, atol=1e-5 * 2.5)
+
+
+def test_circle_spec_validation_bounds():
+    # the stated domains: lmax >= 0, n_phase >= 2 lmax + 1, epsilon in (2e-13, 0.1], repeat None or >= 1
+    for ok in (dict(n_phase=1, lmax=0), dict(n_phase=49, lmax=24), dict(n_phase=49, lmax=24, epsilon=0.1),
+               dict(n_phase=49, lmax=24, epsilon=3e-13), dict(n_phase=49, lmax=24, repeat=1)):
+        CircleSpec(**ok)
+    for bad, field in ((dict(n_phase=48, lmax=24), "n_phase"), (dict(n_phase=1, lmax=-1), "lmax"),
+                       (dict(n_phase=49, lmax=24, epsilon=np.nextafter(0.1, 1.0)), "epsilon"),
+                       (dict(n_phase=49, lmax=24, epsilon=2e-13), "epsilon"),
+                       (dict(n_phase=49, lmax=24, repeat=0), "repeat")):
+        with pytest.raises(ValueError, match=f"CircleSpec.{field}"):
+            CircleSpec(**bad)
+
+
+def test_maps_only_with_pointing_written_is_not_compact(engine, tmp_path):
+    # a compact plan computes only each period's first repeat: with the pointing written (and no TOD) every
+    # sample's pointing must be there, the brute force's bits (PlanckScan.pointing), and all samples binned
+    res = stream_mission(SCAN, engine, tmp_path / "m.h5", nside=NSIDE, progress=False,
+                         options=MissionConfig(chunk_periods=2, ring_set_reuse=True, write_tod=False,
+                                               write_pointing=True))
+    with h5py.File(tmp_path / "m.h5", "r") as f:
+        assert "signal" not in f
+        for d in SCAN.detectors:
+            ptg = SCAN.pointing(0, SCAN.n_samples, d)
+            np.testing.assert_array_equal(f[f"pointing/{d.name}/pixel"][()],
+                                          hp.ang2pix(NSIDE, ptg[:, 0], ptg[:, 1]))
+            for i, col in enumerate(("theta", "phi", "psi")):
+                np.testing.assert_array_equal(f[f"pointing/{d.name}/{col}"][()], ptg[:, i])
+    assert int(res.hits.sum()) == 2 * SCAN.n_samples
