@@ -183,3 +183,39 @@ def test_plot_circle_modes_smoke(rng):
     plt.close(fig)
     with pytest.raises(ValueError):
         plot_circle_modes({}, noise)
+
+
+def test_zero_mean_and_zero_nyquist_have_phase_zero():
+    # m = 0 and Nyquist: xi0 = 0 for a coefficient >= 0, pi only below 0.  g = (1, 2, -1, -2) has
+    # X_0 = 0 and X_2 = 1 - 2 - 1 + 2 = 0 exactly (integers), and X_1 = 2 - 4i: a_1 = sqrt(2) |X_1| / 4
+    a_m, xi0 = circle_modes(np.array([1.0, 2.0, -1.0, -2.0]), include_nyquist=True)
+    assert a_m[0] == 0.0 and a_m[2] == 0.0
+    assert xi0[0] == 0.0 and xi0[2] == 0.0
+    assert a_m[1] == pytest.approx(math.sqrt(2.0) * math.sqrt(20.0) / 4, rel=1e-15)
+    assert xi0[1] == pytest.approx(math.atan2(-4.0, 2.0), rel=1e-15)
+
+
+def test_two_samples_are_a_circle():
+    # n_p = 2 (the stated minimum): g = (3, 1) is mean 2 plus a Nyquist term c (-1)^j, c = 1; eq. (1) has
+    # one mode, m = 0 (a_0 = 2 / sqrt(2)); with the Nyquist term a = 1 / sqrt(2), xi0 = 0; exact round trip
+    assert n_modes(2) == 1 and n_modes(2, include_nyquist=True) == 2
+    a_m, xi0 = circle_modes(np.array([3.0, 1.0]), include_nyquist=True)
+    np.testing.assert_allclose(a_m, [2.0 / math.sqrt(2.0), 1.0 / math.sqrt(2.0)], rtol=1e-15)
+    np.testing.assert_array_equal(xi0, [0.0, 0.0])
+    np.testing.assert_allclose(circle_from_modes(a_m, xi0, 2), [3.0, 1.0], rtol=0, atol=1e-15)
+    a_1, _ = circle_modes(np.array([3.0, 1.0]))
+    np.testing.assert_allclose(a_1, [2.0 / math.sqrt(2.0)], rtol=1e-15)
+
+
+@pytest.mark.parametrize("statistic", ["rms", "mean"])
+def test_white_noise_modes_of_an_odd_circle_have_no_nyquist_term(statistic):
+    # odd n_p: every m >= 1 is below n_p / 2, E[a_m^2] = 2 sigma^2 / n_p (Rayleigh mean sqrt(pi/4) rms);
+    # only m = 0 is real, sigma^2 / (2 n_p) (half-normal mean sqrt(2/pi) rms); include_nyquist changes nothing
+    sigma, n_p = 2.0e-5, 181
+    rms_inner, rms_0 = sigma * math.sqrt(2.0 / n_p), sigma / math.sqrt(2.0 * n_p)
+    f_inner, f_0 = (1.0, 1.0) if statistic == "rms" else (math.sqrt(math.pi / 4), math.sqrt(2 / math.pi))
+    for nyq in (False, True):
+        got = white_noise_modes(sigma, n_p, include_nyquist=nyq, statistic=statistic)
+        assert got.shape == (91,)
+        assert got[0] == pytest.approx(f_0 * rms_0, rel=1e-14)
+        np.testing.assert_allclose(got[1:], f_inner * rms_inner, rtol=1e-14)
