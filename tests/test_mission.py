@@ -131,6 +131,17 @@ def test_ring_set_reuse_equals_brute_force(engine, tmp_path):
     m, h = read_maps(tmp_path / "rings.h5")
     np.testing.assert_array_equal(h, rings.hits)
     np.testing.assert_array_equal(m["far"], rings.maps["far"])
+    # per detector: maps/<det> is the co-add of that detector's brute-force samples alone (ring weights:
+    # the same sums in another order, hence 1e-12 as above)
+    for d in SCAN.detectors:
+        md, hd = read_maps(tmp_path / "rings.h5", detector=d.name)
+        pix = pixel_of_pointing(ptg[d.name][:, 0], ptg[d.name][:, 1], NSIDE)
+        for r in rings.regions:
+            want, hits = coadd(pix, ref[d.name][r], NSIDE)
+            np.testing.assert_array_equal(hd, hits)
+            seen = hits > 0
+            np.testing.assert_allclose(md[r][seen], want[seen], rtol=1e-12, atol=0)
+            assert np.all(md[r][~seen] == hp.UNSEEN)
     # and the time-line run writes the same maps
     line = _stream(engine, tmp_path / "line.h5", options=dict(ring_set_reuse=False, write_tod=False))
     for r in rings.regions:
