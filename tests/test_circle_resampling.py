@@ -173,6 +173,8 @@ def test_one_resampler_serves_every_shift():
         resampler(circles[1:2], [11])
     with pytest.raises(ValueError, match="outside"):
         resampler(circles, lmax, 0.0, 3001)
+    with pytest.raises(ValueError, match="3 circles but 2 band limits"):
+        resampler(circles, [24, 24])
 
 
 def test_circle_spec_and_coefficients():

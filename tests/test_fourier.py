@@ -100,6 +100,10 @@ def test_input_errors():
         circle_modes(1.0)
     with pytest.raises(ValueError, match="sigma_per_sample"):
         white_noise_modes(-1.0, 180)
+    with pytest.raises(ValueError, match="sigma_per_sample"):
+        white_noise_modes(0.0, 180)  # "positive": zero noise has no reference
+    with pytest.raises(ValueError, match="shapes differ"):
+        circle_from_modes(np.ones(3), np.zeros(1), 8)  # would broadcast one phase to every mode
     with pytest.raises(ValueError, match="n_circles_averaged"):
         white_noise_modes(1.0, 180, 0.0)
     with pytest.raises(ValueError, match="statistic"):

@@ -90,6 +90,11 @@ def test_pixel_of_pointing(rng):
         pixel_of_pointing(np.array([4.0]), np.array([0.0]), nside)
     with pytest.raises(ValueError, match="power of 2"):
         pixel_of_pointing(0.1, 0.1, 30)
+    # a NaN longitude would be healpy's pixel -1 (silently); nside True is not the integer 1
+    with pytest.raises(ValueError, match="finite"):
+        pixel_of_pointing(np.array([0.5, 0.5]), np.array([0.0, np.nan]), nside)
+    with pytest.raises(ValueError, match="power of 2"):
+        coadd(np.array([0]), np.array([1.0]), True)
 
 
 def test_pixel_of_pointing_accepts_both_poles():

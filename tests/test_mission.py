@@ -500,6 +500,12 @@ def test_state_plus_and_maps():
     np.testing.assert_array_equal(new.plus(sums, hits, stats).stats[0, 0], [-1.0, 2.0, 6.0, 8.0])
     mp, h = new.maps(None)
     assert mp[0, 5] == 2.0 and mp[1, 5] == -1.0 and h[5] == 3
+    # an intensity state refuses polarized increments, a polarized one intensity-only increments
+    npix = st.hits.shape[1]
+    with pytest.raises(ValueError, match="polarized state takes"):
+        st.plus(sums, hits, stats, np.zeros((6, npix)), np.zeros((2, 3, npix)))
+    with pytest.raises(ValueError, match="polarized state takes"):
+        MissionState.empty(1, 2, npix, polarized=True).plus(sums, hits, stats)
     assert np.all(np.delete(mp, 5, axis=1) == UNSEEN)
 
 
