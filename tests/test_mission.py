@@ -615,3 +615,22 @@ def test_one_summary_for_both_run_kinds():
                                  "map_max_abs_b_ge_30deg_K": 4.0, "integrated_fraction": 0.5}
     assert list(run_summary({}, {"a": (0.0, 0.0, None)}, {}, None, nside)["regions"]["a"]) == \
         ["stream_min_K", "stream_max_K", "stream_rms_K"]
+
+
+def test_pointing_buffers_hold_the_longest_chunk_even_when_it_is_not_the_first():
+    # 600.0000008 samples per period (not whole to 1e-9): the first samples are 0, 600, 1201, 1801, 2401,
+    # so with one period per chunk chunk 1 (601 samples) is longer than chunk 0 (600).  The pointing stage
+    # sizes its buffers by longest_chunk: every chunk must come out whole, equal to PlanckScan.pointing.
+    scan = PlanckScan(sample_rate=(600 + 8e-7) / 600.0, spin_period=60.0, pointing_period=600.0,
+                      mission_duration=4 * 600.0)
+    plan = _plan(scan, chunk_periods=1)
+    lengths = np.diff(scan.period_first_sample(np.arange(scan.n_periods + 1)))
+    assert lengths[0] < lengths.max()  # the case this test is about
+    assert plan.longest_chunk == plan.n_det * lengths.max()
+    stage = ChunkPointing(scan, plan)
+    for c in range(plan.n_chunks):
+        k0, k1 = plan.samples(c)
+        ptg, pix = stage(c)
+        assert ptg.shape == (plan.n_det * (k1 - k0), 3)
+        for i, d in enumerate(scan.detectors):
+            np.testing.assert_array_equal(ptg[i * (k1 - k0):(i + 1) * (k1 - k0)], scan.pointing(k0, k1, d))
