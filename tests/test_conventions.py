@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 from scipy.special import sph_harm_y
 
 from gsc_harmonic.conventions import (ecliptic_to_galactic_matrix, euler_to_frames, frames_to_euler,
-                                      pattern_coords, rot_z)
+                                      pattern_coords, rot_x, rot_y, rot_z, vec_to_ang)
 
 L = 5
 
@@ -101,3 +101,25 @@ def test_ecliptic_to_galactic_matrix_matches_healpy_known_points():
     v = m @ np.array([0, 0, 1.0])
     lon, lat = hp.vec2ang(v, lonlat=True)
     assert lon[0] == pytest.approx(96.38, abs=0.02) and lat[0] == pytest.approx(29.81, abs=0.02)
+
+
+def test_elementary_rotations_are_active_and_counter_clockwise(rng):
+    # rot_x, rot_y, rot_z are active right-handed rotations: scipy's rotation vector a * axis
+    ang = rng.uniform(-np.pi, np.pi, 7)
+    for rot, axis in ((rot_x, [1.0, 0, 0]), (rot_y, [0, 1.0, 0]), (rot_z, [0, 0, 1.0])):
+        want = Rotation.from_rotvec(ang[:, None] * np.array(axis)).as_matrix()
+        np.testing.assert_allclose(rot(ang), want, rtol=0, atol=1e-15)  # the same sines and cosines: round-off
+    # a quarter turn takes each axis to the next one (x -> y -> z -> x)
+    np.testing.assert_allclose(rot_x(np.pi / 2) @ [0, 1.0, 0], [0, 0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(rot_y(np.pi / 2) @ [0, 0, 1.0], [1.0, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(rot_z(np.pi / 2) @ [1.0, 0, 0], [0, 1.0, 0], atol=1e-15)
+
+
+def test_vec_to_ang_of_vectors_of_any_length_is_healpys(rng):
+    # colatitude and longitude of (..., 3) vectors do not depend on their length: healpy.vec2ang
+    v = rng.normal(size=(500, 3)) * rng.uniform(0.01, 50.0, (500, 1))
+    th, ph = vec_to_ang(v)
+    th_hp, ph_hp = hp.vec2ang(v)
+    np.testing.assert_allclose(th, th_hp, rtol=0, atol=1e-12)  # arccos of a normalised z: round-off
+    np.testing.assert_allclose(ph, ph_hp, rtol=0, atol=1e-12)
+    assert np.all((ph >= 0) & (ph < 2 * np.pi))

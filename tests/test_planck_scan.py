@@ -363,3 +363,58 @@ def test_ring_pointing_refused_when_phases_do_not_repeat():
         _small(sample_rate=1.37).ring_pointing([0], DEFAULT_DETECTORS[0])
     with pytest.raises(ValueError, match="theta_b"):
         Detector("x", np.radians(95.0), 0.0)
+
+
+def test_continuous_axis_through_a_psi_wrap_equals_frames():
+    # near lambda = 177.15 deg the psi of the omega = 0 beam frame passes +-pi, so the quaternion A of two
+    # neighbouring knots (60 s apart here) changes sign: the interpolation must align their signs first
+    det = DEFAULT_DETECTORS[0]
+    scan = PlanckScan(axis_motion="continuous", lambda0=np.radians(177.150618509198), mission_duration=3600.0)
+    assert scan.knot_spacing == 60.0
+    knots = frames_to_euler(scan.beam_frames(np.array([1950, 3900]), Detector("d0", det.theta_b, det.phi_b)))
+    assert abs(knots[1, 2] - knots[0, 2]) > 6.0  # the premise: psi at omega = 0 jumps by ~2 pi between knots 1, 2
+    n = int(300 * 32.5)
+    fast = scan.pointing(0, n, det)
+    slow = frames_to_euler(scan.beam_frames(np.arange(n), det))
+    assert np.max(_angle_diff(fast, slow)) < TOL
+
+
+def test_continuous_axis_with_non_whole_samples_per_spin_equals_frames():
+    # 5.3123 Hz and 60 s spins (318.738 samples per spin): the half-phases come piece by piece by angle
+    # addition (no table), under A(t), B(t) interpolated between knots; every 5th sample against the 3x3 path
+    scan = _small(sample_rate=5.3123, mission_duration=2 * 3600.0, pointing_period=3600.0, axis_motion="continuous",
+                  spin_axis_rate=30 * SUN_RATE)
+    det = Detector("x", np.radians(3.0), np.radians(40.0), psi_pol=np.radians(22.5))
+    assert scan.samples_per_spin is None and scan.knot_spacing * scan.sample_rate > 4
+    k0, k1 = 777, 777 + 2 * 2**14 + 1001
+    fast = scan.pointing(k0, k1, det)
+    k = np.arange(k0, k1, 5)
+    assert np.max(_angle_diff(fast[k - k0], frames_to_euler(scan.beam_frames(k, det)))) < TOL
+
+
+def test_dense_knots_compute_every_frame_exactly():
+    # an axis so fast that knots would be under 4 samples apart (1 Hz, knots 0.63 s): every frame is
+    # computed by the 3x3 construction (docs/conventions.md, "Fast pointing"), the same bits as beam_frames
+    scan = _small(axis_motion="continuous", spin_axis_rate=100 * SUN_RATE)
+    det = scan.detectors[0]
+    assert scan.knot_spacing * scan.sample_rate < 4.0
+    k0, k1 = 100, 700
+    assert np.array_equal(scan.pointing(k0, k1, det), frames_to_euler(scan.beam_frames(np.arange(k0, k1), det)))
+
+
+def test_repeat_must_divide_a_period_at_least_twice():
+    # 1950.6 samples per spin (32.51 Hz) repeat after q = 5 spins (9753 samples): a 300 s period (9753 samples)
+    # holds the repeat once, which is no repeat to copy (docs: "dividing the period's samples at least twice")
+    assert PlanckScan(sample_rate=32.51, pointing_period=300.0).samples_per_period == 9753
+    assert PlanckScan(sample_rate=32.51, pointing_period=300.0).repeat_samples is None
+    assert PlanckScan(sample_rate=32.51, pointing_period=600.0).repeat_samples == 9753
+
+
+def test_boundaries_of_detector_and_period():
+    # theta_B in [0, 90): 90 deg is refused; a period of exactly one sample is allowed
+    with pytest.raises(ValueError, match="theta_b"):
+        Detector("x", 0.5 * np.pi, 0.0)
+    Detector("x", 0.0, 0.0)
+    scan = _small(sample_rate=1.0, pointing_period=1.0, mission_duration=10.0)
+    assert scan.samples_per_period == 1 and scan.n_periods == 10 and scan.n_samples == 10
+    assert np.array_equal(scan.period_of_sample(np.arange(10)), np.arange(10))

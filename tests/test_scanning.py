@@ -3,9 +3,12 @@ import healpy as hp
 import numpy as np
 import pytest
 
+from gsc_harmonic.config import load_config
 from gsc_harmonic.conventions import frames_to_euler
 from gsc_harmonic.scan import frames
+from gsc_harmonic.scan.from_config import scan_from_config
 from gsc_harmonic.scan.paper import ScanGeometry
+from gsc_harmonic.units import JULIAN_YEAR_S
 
 
 def _geom(**kw):
@@ -118,7 +121,48 @@ def test_sampler_is_the_shared_frame_construction():
 
 
 @pytest.mark.parametrize("field,value", [("alpha", 0.0), ("alpha", np.pi), ("theta_b", np.radians(95)),
+                                         ("theta_b", 0.5 * np.pi), ("beta", 0.5 * np.pi),
                                          ("n_spin", 0), ("n_samples", 2.5), ("beta", -0.1), ("alpha", np.nan)])
 def test_out_of_range_angles_raise(field, value):
     with pytest.raises(ValueError, match=field):
         _geom(**{field: value})
+
+
+def test_out_of_range_angle_is_reported_in_degrees():
+    # the angles are radians inside, degrees in the configuration: the message shows degrees
+    with pytest.raises(ValueError, match=r"theta_b = (np\.float64\()?95\.0\b.*\[0, 90\) deg"):
+        _geom(theta_b=np.radians(95.0))
+    with pytest.raises(ValueError, match=r"alpha = (np\.float64\()?180\.0\b"):
+        _geom(alpha=np.pi)
+
+
+def test_precession_phase_and_sense_are_the_closed_form():
+    # #2 written out in components: f = (cos l, sin l, 0), z x f = (-sin l, cos l, 0),
+    # s = cos b f + sin b (cos v z + sin v z x f), v = 2 pi t / P (t the sample's time)
+    beta, period = np.radians(10.0), 7.3e6
+    g = _geom(beta=beta, precession_period=period, lambda0=np.radians(25.0), n_samples=8)
+    t = g.times()
+    lam = (np.radians(25.0) + 2 * np.pi * np.arange(12) / 12)[:, None] * np.ones((1, 8))
+    v = 2 * np.pi * t / period
+    want = np.stack([np.cos(beta) * np.cos(lam) - np.sin(beta) * np.sin(v) * np.sin(lam),
+                     np.cos(beta) * np.sin(lam) + np.sin(beta) * np.sin(v) * np.cos(lam),
+                     np.sin(beta) * np.cos(v)], -1)
+    np.testing.assert_allclose(g.spin_axes(), want, rtol=0, atol=1e-14)  # the same sums in another order
+    # the phases cover the cycle (the test is not at one special phase): t / P spans more than 4 rad
+    assert np.ptp(v) > 4.0
+    # at t = 0 the axis is tilted by beta toward ecliptic north; a quarter period later toward z x f
+    s0 = frames.spin_axis(frames.anti_sun_direction(np.array([0.3])), np.array([0.0]), beta, period)[0]
+    s1 = frames.spin_axis(frames.anti_sun_direction(np.array([0.3])), np.array([period / 4]), beta, period)[0]
+    np.testing.assert_allclose(s0, [np.cos(beta) * np.cos(0.3), np.cos(beta) * np.sin(0.3), np.sin(beta)], atol=1e-15)
+    np.testing.assert_allclose(s1, np.cos(beta) * np.array([np.cos(0.3), np.sin(0.3), 0])
+                               + np.sin(beta) * np.array([-np.sin(0.3), np.cos(0.3), 0]), atol=1e-15)
+
+
+def test_scan_geometry_defaults_are_the_papers():
+    # the dataclass's defaults are the paper's scan, the same as the configuration's default (paper preset):
+    # alpha = 80 deg, beam at (5.62, 126.03) deg, 180 rings of 180 samples over a Julian year, P = half a year
+    g = ScanGeometry()
+    assert (g.alpha, g.theta_b, g.phi_b) == (np.radians(80.0), np.radians(5.62), np.radians(126.03))
+    assert (g.n_spin, g.n_samples, g.lambda0, g.beta) == (180, 180, 0.0, 0.0)
+    assert (g.mission_duration, g.precession_period, g.spin_period) == (JULIAN_YEAR_S, 0.5 * JULIAN_YEAR_S, 60.0)
+    assert scan_from_config(load_config(None).scan) == g
