@@ -1,4 +1,7 @@
 """Cost and accuracy planner: memory vs a real allocation, chosen settings vs a converged run, refusals."""
+import subprocess
+import sys
+
 import ducc0
 import healpy as hp
 import numpy as np
@@ -35,12 +38,7 @@ def small():
     return regions, sky, p
 
 
-def _rss_bytes():
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[1]) * 4096
-
-
-def test_cube_prediction_is_what_ducc0_allocates(rng):
+def test_cube_prediction_is_what_ducc0_allocates():
     # ConvolverPlan with the engine's npoints hint gives the cube exactly; a real Interpolator's
     # resident-set growth matches it within 5 % + 16 MiB (allocator slack, threads' stacks).
     lmax, kmax, eps, npoints = 256, 32, 1e-5, 10**6
@@ -51,13 +49,25 @@ def test_cube_prediction_is_what_ducc0_allocates(rng):
     assert cube == npsi * nth * nph * 8
     assert predict_memory(lmax, kmax, eps, "float32", npoints, 0)[0] == np.prod(cube_shape(
         lmax, kmax, eps, "float32", npoints, 0)) * 4
-    sky = rng.normal(size=hp.Alm.getsize(lmax)) + 0j
-    beam = rng.normal(size=hp.Alm.getsize(lmax, kmax)) + 0j
-    before = _rss_bytes()
-    interp = ducc0.totalconvolve.Interpolator(sky=sky[None], beam=beam[None], separate=False, lmax=lmax, kmax=kmax,
-                                              epsilon=eps, npoints=npoints, nthreads=0)
-    grown = _rss_bytes() - before
-    del interp
+    # measured in a fresh interpreter: a process that already freed memory may keep it for reuse
+    # (stream_mission's ducc0.misc.set_heap_trim_limit is process-wide), and the cube then fills
+    # pages that were resident before it, growing nothing
+    code = (
+        "import ducc0, numpy as np\n"
+        "def rss():\n"
+        "    with open('/proc/self/statm') as fh:\n"
+        "        return int(fh.read().split()[1]) * 4096\n"
+        f"lmax, kmax, eps, npoints = {lmax}, {kmax}, {eps!r}, {npoints}\n"
+        "rng = np.random.default_rng(0)\n"
+        "sky = rng.normal(size=(lmax + 1) * (lmax + 2) // 2) + 0j\n"
+        "beam = rng.normal(size=(kmax + 1) * (2 * lmax + 2 - kmax) // 2) + 0j\n"
+        "before = rss()\n"
+        "interp = ducc0.totalconvolve.Interpolator(sky=sky[None], beam=beam[None], separate=False, lmax=lmax,\n"
+        "    kmax=kmax, epsilon=eps, npoints=npoints, nthreads=0)\n"
+        "print(rss() - before)\n")
+    assert hp.Alm.getsize(lmax, kmax) == (kmax + 1) * (2 * lmax + 2 - kmax) // 2  # the sizes the code uses
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    grown = int(out.stdout.split()[-1])
     assert 0.95 * cube <= grown <= 1.05 * cube + 16 * 2**20, (grown, cube)
 
 
