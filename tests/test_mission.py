@@ -509,7 +509,6 @@ def test_state_plus_and_maps():
     assert np.all(np.delete(mp, 5, axis=1) == UNSEEN)
 
 
-
 def test_state_pol_maps_use_the_given_threshold():
     # a polarized state holding the normal equations of three angles 0, delta, 2 delta per pixel (rcond
     # ~ delta^4 / 4, from 2.5e-5 to 0.25); pol_maps(regions, 1e-2) solves exactly the pixels whose rcond
@@ -546,6 +545,7 @@ def test_chunk_plan_progress_positions_add_up_to_the_time_line():
             k0, k1 = plan.samples(c)
             assert plan.samples_before(c) == 2 * k0
             assert plan.samples_before(c + 1) - plan.samples_before(c) == 2 * (k1 - k0)
+
 
 def test_layout_writer_commit_and_readers(engine, tmp_path):
     plan = _plan()

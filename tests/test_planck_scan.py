@@ -221,6 +221,26 @@ def test_periods_partition_the_samples():
     assert np.all(np.diff(first) >= 170)
 
 
+@pytest.mark.parametrize("rate", [32.5123, 76.8323])
+def test_period_boundaries_follow_the_documented_rule(rate):
+    # the first sample of period p is the smallest k >= p f_s T_p - 1e-6 (docs/conventions.md, "Time
+    # line"), here in exact arithmetic on the binary f_s and T_p (Fraction) over a year of hourly
+    # periods.  Every p whose decimal p f_s T_p is whole lies within 1e-9 of a whole number in binary,
+    # on either side; the rule starts the period there, where a plain ceil of the floating-point
+    # product would put it one sample late (32.5123 Hz, p = 25: 2926107.0000000005).  No p lies near the
+    # rule's own threshold (1e-6 of a sample), so round-off cannot decide the test
+    scan = _small(sample_rate=rate, pointing_period=3600.0, mission_duration=365.25 * 86400.0)
+    assert scan.samples_per_period is None  # not whole: the floating-point path
+    spp = Fraction(rate) * Fraction(3600.0)
+    tol = Fraction(1, 10**6)
+    p = np.arange(scan.n_periods + 1)
+    exact = np.array([-((tol - int(q) * spp).__floor__()) for q in p], dtype=np.int64)  # ceil(p spp - tol)
+    gaps = [abs((int(q) * spp - tol) - round(int(q) * spp - tol)) for q in p]
+    assert min(gaps) > Fraction(1, 10**8)
+    assert np.any(np.ceil(p * (rate * 3600.0)) != exact)  # the case the rule is for occurs
+    np.testing.assert_array_equal(scan.period_first_sample(p), exact)
+
+
 def test_threads_and_chunk_boundaries_do_not_change_pointing():
     scan = _small(sample_rate=5.0)
     det = scan.detectors[1]

@@ -245,7 +245,12 @@ class PlanckScan:
         return max(1, int(math.ceil(self.mission_duration / self.pointing_period - 1e-9)))
 
     def period_first_sample(self, p) -> NDArray[np.int64]:
-        """Index of the first sample of period(s) p: the smallest k with k / f_s >= p T_p."""
+        """Index of the first sample of period(s) p: the smallest k with k / f_s >= p T_p.
+
+        To 1e-6 of a sample (``docs/conventions.md``, "Time line"): when f_s T_p is not whole, the
+        smallest k >= p f_s T_p - 1e-6, so that the round-off of that product cannot move a sample
+        that falls on the boundary into the period before.
+        """
         p = np.asarray(p, dtype=np.int64)
         npp = self.samples_per_period
         if npp is not None:
