@@ -127,3 +127,37 @@ def test_input_validation():
     res = destripe(np.ones((2, 3)), pix, 1)         # consistent data: zero right-hand side
     assert res.iterations == 0 and res.residual == 0.0
     np.testing.assert_array_equal(res.offsets, 0.0)
+
+
+def test_cg_terminates_in_as_many_steps_as_distinct_eigenvalues():
+    """Rows x columns of an n x n grid: F^T Z F = (n/2) I - (1/2) B (B the row-column incidence) has, on the
+    sum-zero subspace, only the eigenvalues n/2 and n, and a constant Jacobi diagonal n/2: conjugate gradients
+    then converge in exactly 2 steps (Krylov space of dimension 2); steepest descent would not."""
+    n = 8
+    grid = np.arange(n * n).reshape(n, n)
+    pix = np.concatenate([grid, grid.T])
+    rng = np.random.default_rng(7)
+    a = rng.standard_normal(2 * n)
+    res = destripe(a[:, None] + rng.standard_normal(n * n)[pix], pix, 4, tol=1e-12)
+    assert res.converged and res.iterations <= 2
+    # exact solution after 2 steps: rounding of 16 unknowns of order 1
+    np.testing.assert_allclose(res.offsets, a - a.mean(), rtol=0, atol=1e-12)
+
+
+def test_offsets_sum_to_zero_within_each_connected_component():
+    """Two rings sets on disjoint pixel pools are two components: each fixes its own common offset (module
+    docstring), so the offsets are the true ones minus their mean over that component, not over all rings.
+    Random revisits make the Jacobi diagonal uneven, so the preconditioned residual leaves the range of
+    F^T Z F and only the per-component projection keeps the solution there."""
+    rng = np.random.default_rng(3)
+    n_ring, n_samp, pool = 10, 30, 40
+    pix = rng.integers(0, pool, size=(2 * n_ring, n_samp))
+    pix[n_ring:] += pool                              # second set on pixels pool .. 2 pool - 1
+    a = rng.standard_normal(2 * n_ring)
+    a[n_ring:] += 5.0                                 # very different common offsets
+    res = destripe(a[:, None] + rng.standard_normal(2 * pool)[pix], pix, 4, tol=1e-13)
+    assert res.converged and res.n_components == 2
+    np.testing.assert_array_equal(res.component, np.repeat([0, 1], n_ring))
+    expected = np.concatenate([a[:n_ring] - a[:n_ring].mean(), a[n_ring:] - a[n_ring:].mean()])
+    # noiseless data: the least-squares solution is exact up to the CG tolerance and rounding
+    np.testing.assert_allclose(res.offsets, expected, rtol=0, atol=1e-10)

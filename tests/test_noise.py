@@ -299,3 +299,80 @@ def test_circle_noise_methods_agree_and_validate(rng):
     e = circle_noise(5, 12, 60.0, 120.0, nz, np.random.default_rng(3), method="stream")
     np.testing.assert_array_equal(c, e)                            # large -> auto is stream
     assert d.shape == e.shape  # d (one spin a chunk) by value: test_circle_noise_stream_chunks_continue_exactly
+
+
+def test_one_over_f_filter_is_the_model_amplitude_at_every_frequency():
+    """The generator is irfft(rfft(w) g): with w replayed from the same seed, rfft(out) / rfft(w) is the gain
+    g(f_k) = sigma sqrt(1 + (f_knee / max(f_k, f_min))^gamma) at every DFT frequency, the mean (f = 0) included,
+    with the default f_min = f_s / n (the lowest non-zero DFT frequency, so g(0) = g(f_1))."""
+    n, fs = 1000, 3.0
+    nz = RadiometerNoise(2e-4, 0.3, -1.7)
+    out = one_over_f_noise(n, fs, nz, np.random.default_rng(9))
+    w = np.random.default_rng(9).standard_normal(n)
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    gain = nz.sigma(fs) * np.sqrt(1.0 + (nz.f_knee / np.maximum(f, fs / n)) ** nz.gamma)
+    # two FFTs of 1000 points: relative rounding ~1e-13
+    np.testing.assert_allclose(np.fft.rfft(out) / np.fft.rfft(w), gain, rtol=1e-10, atol=0)
+    assert gain[0] == gain[1]
+
+
+def test_noise_parameter_boundaries():
+    """The documented closed ends: slope -3 is allowed ([-3, 0)); f_min must lie strictly below Nyquist."""
+    assert RadiometerNoise(1e-4, 0.1, -3.0).gamma == 3.0
+    with pytest.raises(ValueError, match="slope"):
+        RadiometerNoise(1e-4, 0.1, -3.0001)
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="Nyquist"):
+        OneOverFStream(PAPER_ERA, 4.0, 2.0, rng)
+
+
+def test_circle_noise_fft_is_the_documented_timeline_with_gaps():
+    """method="fft": one stream of 2 n_line samples (gaps as whole samples, padded against wrap-around), its first
+    n_line kept, ring i starting at sample i (n_spins n_samples + gap), averaged over its spins at equal phase."""
+    n_spin, n_samp, spin, dwell, spacing = 4, 6, 60.0, 180.0, 250.0     # 3 spins per ring, 70 s gaps
+    fs = n_samp / spin
+    nz = RadiometerNoise(2e-4, 0.1, -1.0)
+    out = circle_noise(n_spin, n_samp, spin, dwell, nz, np.random.default_rng(4), ring_spacing_s=spacing,
+                       method="fft")
+    per_ring, gap = 3 * n_samp, round((spacing - dwell) * fs)
+    n_line = n_spin * per_ring + (n_spin - 1) * gap
+    f_min = 1.0 / ((n_spin - 1) * spacing + dwell)                     # default: 1 / (first start to last end)
+    line = one_over_f_noise(2 * n_line, fs, nz, np.random.default_rng(4), f_min=f_min)
+    expected = np.stack([line[i * (per_ring + gap):i * (per_ring + gap) + per_ring].reshape(3, n_samp).mean(axis=0)
+                         for i in range(n_spin)])
+    # the same operations in the same order: equal to rounding
+    np.testing.assert_allclose(out, expected, rtol=0, atol=1e-15 * np.abs(expected).max())
+
+
+def test_circle_noise_stream_bridges_gaps_by_the_ar1_law():
+    """method="stream" with gaps: between rings each pole's state moves by the exact m-step AR(1) law,
+    s -> phi^m s + sqrt(v (1 - phi^(2m))) xi (one normal per pole, m = gap f_s samples), as generating and
+    discarding m samples would: replayed with a plain recursion from the documented draw order."""
+    n_spin, n_samp, spin, n_spins, gap_s = 3, 8, 60.0, 2, 37.5          # gap = 5 samples
+    fs = n_samp / spin
+    dwell = n_spins * spin
+    nz = RadiometerNoise(2e-4, 0.1, -1.0)
+    f_min = 1.0 / ((n_spin - 1) * (dwell + gap_s) + dwell)
+    out = circle_noise(n_spin, n_samp, spin, dwell, nz, np.random.default_rng(8), ring_spacing_s=dwell + gap_s,
+                       method="stream")
+    rng = np.random.default_rng(8)
+    expected = nz.sigma(fs) / np.sqrt(n_spins) * rng.standard_normal((n_spin, n_samp))
+    bank = OneOverFStream(nz, fs, f_min, np.random.default_rng(0))    # its poles and weights only
+    phi, var = bank.phi, bank.var
+    state = np.sqrt(var) * rng.standard_normal(var.size)
+    m = gap_s * fs
+    for i in range(n_spin):
+        if i > 0:
+            state = phi ** m * state + np.sqrt(var * (1.0 - phi ** (2 * m))) * rng.standard_normal(var.size)
+        acc = np.zeros(n_samp)
+        for k in np.flatnonzero(var):
+            xi = rng.standard_normal(n_spins * n_samp)
+            y = np.empty(xi.size)
+            prev = state[k]
+            for t in range(y.size):
+                prev = y[t] = phi[k] * prev + np.sqrt(var[k] * (1 - phi[k] ** 2)) * xi[t]
+            state[k] = prev
+            acc += y.reshape(n_spins, n_samp).sum(axis=0)
+        expected[i] += acc / n_spins
+    # lfilter and the loop round differently: 1e-12 of the rms
+    np.testing.assert_allclose(out, expected, rtol=0, atol=1e-12 * np.std(expected))
