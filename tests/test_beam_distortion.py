@@ -15,6 +15,7 @@ from gsc_harmonic.beams.regions import Region
 from gsc_harmonic.sky.base import Sky
 from gsc_harmonic.systematics.beam_distortion import (
     DistortionConfig,
+    _band_fill,
     simulate_distortion,
 )
 from gsc_harmonic.systematics.destriping_experiment import (
@@ -203,3 +204,57 @@ def test_config_validation():
         DistortionConfig(nside=33)
     with pytest.raises(ValueError, match="whole number"):
         DestripingConfig(ring_dwell_s=90.0)
+
+
+def test_config_defaults_are_the_documented_ones():
+    """Module and observation docstrings: FWHM 30', r = 1.3 (paper), alpha = 90 deg, theta_B = 2.8 deg,
+    phi_B = 45 deg, 360 x 360; the paper's Fig. 10 case 4320 x 4320 at lmax 1024, maps at nside 512."""
+    c = DistortionConfig()
+    assert (c.n_spin, c.n_samples, c.axis_ratio, c.orientation_rad) == (360, 360, 1.3, 0.0)
+    # exact degree/arcmin conversions: 1e-12 rad of rounding at most
+    np.testing.assert_allclose([c.alpha, c.theta_b, c.phi_b, c.fwhm_rad],
+                               np.radians([90.0, 2.8, 45.0, 0.5]), rtol=1e-12)
+    p = DistortionConfig.paper()
+    assert (p.n_spin, p.n_samples, p.lmax, p.output_nside()) == (4320, 4320, 1024, 512)
+
+
+def test_patterns_have_the_configured_widths_and_orientation():
+    """Half power at fwhm/2 for the symmetric beam; for the elliptical one at fwhm sqrt(r)/2 along x_bf (the major
+    axis at orientation 0) and fwhm/(2 sqrt(r)) along y_bf: J = exp(-ln 2) on the flat-sky axes (closed form)."""
+    c = DistortionConfig(axis_ratio=1.44)
+    pats = c.patterns()
+    h = 0.5 * c.fwhm_rad
+    # exp(-ln 2) evaluated in floating point: 1e-12
+    np.testing.assert_allclose(pats["symmetric"].power(np.array([h, h]), np.array([0.0, 0.5 * np.pi])), 0.5,
+                               rtol=1e-12)
+    ell = pats["elliptical"].power(np.array([h * 1.2, h / 1.2]), np.array([0.0, 0.5 * np.pi]))
+    np.testing.assert_allclose(ell, 0.5, rtol=1e-12)
+
+
+def test_band_fill_counts_the_hit_pixels_of_the_reached_ecliptic_band():
+    """_band_fill on a synthetic hit map: every galactic pixel whose ecliptic |latitude| <= 60 deg hit gives 1;
+    removing every other such pixel gives about one half."""
+    nside = 16
+    npix = hp.nside2npix(nside)
+    vec_e = hp.Rotator(coord=["G", "E"])(np.array(hp.pix2vec(nside, np.arange(npix))))
+    lat_e = np.degrees(np.arcsin(np.clip(vec_e[2], -1.0, 1.0)))
+    band = np.abs(lat_e) <= 60.0
+    hits = band.astype(np.int64)
+    assert _band_fill(hits) == 1.0
+    idx = np.flatnonzero(band)
+    hits[idx[::2]] = 0
+    assert 0.45 < _band_fill(hits) < 0.55
+
+
+def test_difference_spectrum_is_the_pseudo_cl_of_the_difference_map(runs):
+    """cl_difference: healpy.anafast of the difference map, observed mean removed, divided by the observed
+    fraction, to the band limit min(3 nside - 1, lmax) = 47."""
+    res = runs[1.3]
+    diff = res.maps["difference"]
+    seen = observed(diff)
+    x = np.where(seen, diff - diff[seen].mean(), 0.0)
+    np.testing.assert_array_equal(res.ell, np.arange(48))
+    # the same transform of the same map: rounding only
+    np.testing.assert_allclose(res.cl_difference, hp.anafast(x, lmax=47, iter=3) / seen.mean(), rtol=1e-10,
+                               atol=1e-12 * res.cl_difference.max())
+    assert res.rms_difference == pytest.approx(np.sqrt(np.mean((diff[seen] - diff[seen].mean()) ** 2)), rel=1e-12)

@@ -228,3 +228,52 @@ def test_plot_gsc_spectra_smoke(rng):
     plt.close(fig)
     with pytest.raises(ValueError):
         plot_gsc_spectra({}, {})
+
+
+def test_fill_mean_and_zero_are_what_they_say():
+    """A constant map c with holes: fill="mean" gives the constant back, so after the monopole removal every C_l
+    vanishes; fill="zero" without monopole removal is healpy's C_l of the map with 0 in the holes."""
+    nside, c = 8, 3.0
+    m = np.full(hp.nside2npix(nside), c)
+    m[[5, 100, 400, 700]] = hp.UNSEEN
+    ell, cl = angular_spectrum(m, fill="mean")
+    np.testing.assert_array_equal(ell, np.arange(3 * nside))          # default lmax = 3 nside - 1
+    # a constant removed by least squares: rounding of c^2 4 pi only
+    assert np.max(np.abs(cl)) < 1e-24 * 4 * np.pi * c ** 2
+    _, cl0 = angular_spectrum(m, fill="zero", remove_monopole=False)
+    z = np.where(m == hp.UNSEEN, 0.0, m)
+    # the same healpy transform of the same map: rounding only
+    np.testing.assert_allclose(cl0, hp.anafast(z, lmax=3 * nside - 1, iter=3), rtol=1e-12, atol=1e-20)
+
+
+def test_dipole_only_removal_keeps_the_monopole():
+    """remove_monopole=False, remove_dipole=True on c + d.n: the monopole stays, C_0 = 4 pi c^2 (healpy's
+    a_00 = sqrt(4 pi) c), and the dipole goes, C_1 = 0; with both removed C_0 = 0 too."""
+    nside, c = 16, 2.0
+    x, y, z = hp.pix2vec(nside, np.arange(hp.nside2npix(nside)))
+    m = c + 0.7 * x - 0.4 * y + 1.1 * z
+    _, cl = angular_spectrum(m, remove_monopole=False, remove_dipole=True)
+    # what is left is the constant: healpy's own C_0 of it to rounding, and 4 pi c^2 to healpy's quadrature
+    # error at nside 16 (2e-5 measured)
+    assert cl[0] == pytest.approx(hp.anafast(np.full(m.size, c), lmax=3 * nside - 1, iter=3)[0], rel=1e-10)
+    assert cl[0] == pytest.approx(4 * np.pi * c ** 2, rel=1e-4)
+    assert cl[1] < 1e-12 * cl[0]
+    _, both = angular_spectrum(m, remove_monopole=True, remove_dipole=True)
+    assert both[0] < 1e-12 * cl[0] and both[1] < 1e-12 * cl[0]
+
+
+def test_lfi_white_noise_cl_with_hits_averages_over_the_given_mask():
+    """With hits and a mask, C_N = Omega_pix sigma^2 <1/hits> over the kept pixels (sigma: one simulated sample's
+    equivalent rms); the mask given is the one used (not every observed pixel)."""
+    nside, n_s, n_p = 16, 90, 120
+    npix = hp.nside2npix(nside)
+    hits = 1 + np.arange(npix) % 7
+    _, _, z = hp.pix2vec(nside, np.arange(npix))
+    hits[z > 0] *= 10                                  # north less noisy: a northern mask lowers the mean
+    keep = z > 0.3
+    sigma = LFI30.equivalent_sample_sigma(n_s, n_p, 1)
+    _, cl = lfi_white_noise_cl(1, lmax=10, hits=hits, n_s=n_s, n_p=n_p, mask=keep)
+    # closed form in double precision: rounding only
+    np.testing.assert_allclose(cl, hp.nside2pixarea(nside) * sigma ** 2 * np.mean(1.0 / hits[keep]), rtol=1e-12)
+    _, cl_all = lfi_white_noise_cl(1, lmax=10, hits=hits, n_s=n_s, n_p=n_p)
+    np.testing.assert_allclose(cl_all, hp.nside2pixarea(nside) * sigma ** 2 * np.mean(1.0 / hits), rtol=1e-12)
