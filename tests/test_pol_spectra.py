@@ -246,3 +246,82 @@ def test_pol_spectra_figure(rng, tmp_path):
     plt.close(fig)
     with pytest.raises(ValueError, match="quantity"):
         plot_pol_spectra({}, {}, quantity="dl")
+
+
+def _anafast_cut(iqu, keep, lmax):
+    """healpy.anafast(pol=True) of I (kept mean removed), Q, U with the other pixels 0, over the kept fraction."""
+    x = np.where(keep, iqu, 0.0)
+    x[0, keep] -= x[0, keep].mean()
+    return np.asarray(hp.anafast(x, lmax=lmax, iter=3, pol=True)) / keep.mean()
+
+
+def test_leakage_summary_numbers_by_hand():
+    """Rms of I, Q, U, P = sqrt(<Q^2 + U^2>) and P/I over the observed pixels; binned D_l of EE, BB, TE from
+    healpy's anafast in the order TT, EE, BB, TE; a bin starting at lmax is kept as (lmax, lmax); GSC is the
+    sum of every region but the first, and only with at least two of them."""
+    rng = np.random.default_rng(12)
+    nside, lmax = 8, 6
+    npix = hp.nside2npix(nside)
+    base = np.stack([1e-5 * (2.0 + rng.random(npix)), 1e-6 * rng.normal(size=npix), 2e-6 * rng.normal(size=npix)])
+    base[:, :7] = hp.UNSEEN
+    other = base.copy()
+    other[:, 7:] *= 0.5
+    s = leakage_summary({"main": 3 * base, "a": base, "b": other}, bins=((2, 5), (6, 11), (12, 20)), lmax=lmax)
+    assert s["bins"] == [[2, 5], [6, 6]]
+    seen = np.arange(npix) >= 7
+    for name, m in (("a", base), ("GSC", base + other)):
+        e = s["regions"][name]["observed"]
+        i, q, u = (m[k, seen] for k in range(3))
+        # sums of a few hundred doubles: rounding 1e-12
+        assert e["q_rms_K"] == pytest.approx(np.sqrt(np.mean(q ** 2)), rel=1e-12)
+        assert e["u_rms_K"] == pytest.approx(np.sqrt(np.mean(u ** 2)), rel=1e-12)
+        assert e["p_rms_K"] == pytest.approx(np.sqrt(np.mean(q ** 2 + u ** 2)), rel=1e-12)
+        assert e["p_over_i_rms"] == pytest.approx(np.sqrt(np.mean(q ** 2 + u ** 2) / np.mean(i ** 2)), rel=1e-12)
+        cls = _anafast_cut(np.where(seen, m, 0.0), seen, lmax)
+        ell = np.arange(lmax + 1)
+        dl = ell * (ell + 1) * cls / (2 * np.pi)
+        for key, k in (("ee_dl_K2", 1), ("bb_dl_K2", 2), ("te_dl_K2", 3)):
+            # the same healpy transform: rounding only
+            np.testing.assert_allclose(e[key], [dl[k, 2:6].mean(), dl[k, 6]], rtol=1e-9)
+    two = leakage_summary({"main": base, "a": base}, lmax=lmax)
+    assert set(two["regions"]) == {"main", "a"}
+
+
+def test_gsc_is_unseen_wherever_any_region_lacks_any_of_i_q_u():
+    """A pixel counts as observed only where I, Q and U all are (module docstring): a region with only its U
+    unobserved at a pixel removes that pixel from its spectra and from the GSC sum, in all three maps."""
+    rng = np.random.default_rng(5)
+    npix = hp.nside2npix(8)
+    maps = {n: 1e-6 * rng.normal(size=(3, npix)) for n in ("main", "intermediate", "far")}
+    maps["far"][2, [3, 40, 99]] = hp.UNSEEN                 # U only
+    assert np.array_equal(np.flatnonzero(~observed_iqu(maps["far"])), [3, 40, 99])
+    ps = pol_map_spectra(maps, lmax=10)
+    assert ps.f_sky["far"] == pytest.approx(1 - 3 / npix, rel=1e-12)
+    assert ps.f_sky["GSC"] == pytest.approx(1 - 3 / npix, rel=1e-12)
+    gsc = maps["intermediate"] + maps["far"]
+    keep = observed_iqu(maps["far"])
+    # the same healpy transform of the same maps: rounding only
+    np.testing.assert_allclose(ps.spectra["GSC"], _anafast_cut(gsc, keep, 10), rtol=1e-9, atol=1e-30)
+
+
+def test_pol_map_spectra_noise_and_cmb_references_follow_their_arguments():
+    """noise_receivers n: C_N^EE = 2 x 4 pi NET^2 / (n mission) (uniform coverage); fwhm_rad: the CMB references
+    are the tables times that beam's b_l^2; delta T of a negative C_l is shown as 0, not sqrt(|C_l|); the cut set
+    is the |b| >= 30 deg part."""
+    rng = np.random.default_rng(1)
+    maps = {n: 1e-6 * rng.normal(size=(3, hp.nside2npix(8))) for n in ("main", "far")}
+    fwhm = np.radians(2.0)
+    ps = pol_map_spectra(maps, lmax=20, noise_receivers=(1, 4), fwhm_rad=fwhm)
+    for n, lab in ((1, "white noise, 1 receiver"), (4, "white noise, 4 receivers")):
+        # closed form: rounding only
+        np.testing.assert_allclose(ps.noise[lab], 2.0 * LFI30.white_noise_cl_uniform(n), rtol=1e-12)
+    _, cl = cmb_spectra(20, units="K_RJ", frequency_ghz=30.0)
+    np.testing.assert_allclose(ps.cmb["CMB EE"], cl[1] * hp.gauss_beam(fwhm, lmax=20) ** 2, rtol=1e-12)
+    assert list(ps.references) == ["main pattern", "main pattern, |b| >= 30 deg"]
+    dt = ps.curve(np.array([0.0, -4.0, 4.0] + [0.0] * 18), "delta_t")
+    assert dt[1] == 0.0 and dt[2] == pytest.approx(np.sqrt(2 * 5 * 4.0 / (4 * np.pi)), rel=1e-12)
+    # the cut set keeps |b| >= 30 deg of the observed pixels (all here)
+    cut = galactic_cut_mask(8, 30.0)
+    assert ps.f_sky["far, |b| >= 30 deg"] == pytest.approx(cut.mean(), rel=1e-12)
+    np.testing.assert_allclose(ps.spectra["far, |b| >= 30 deg"], _anafast_cut(maps["far"], cut, 20), rtol=1e-9,
+                               atol=1e-30)

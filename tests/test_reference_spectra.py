@@ -316,3 +316,11 @@ def test_delta_t():
     ell, cl = cmb.cmb_cl("lcdm", 300, units="K_CMB")
     # delta T_l^2 = l(2l+1)C_l/4pi ~ D_l (l+1/2)/(l+1) ...: at l = 220, close to sqrt(D_l)
     assert delta_t(220, cl[220]) * 1e6 == pytest.approx(np.sqrt(5727.9 * 220.5 / 221.0), rel=1e-3)
+
+
+def test_cmb_spectra_reach_the_tables_last_multipole_and_no_further():
+    """cmb_spectra covers l = 0 .. 2000 (the tables' last row) and refuses 2001 with its own message."""
+    ell, cls = cmb.cmb_spectra(2000)
+    assert ell[-1] == 2000 and np.all(cls[:, 2000] != 0.0)
+    with pytest.raises(ValueError, match="exceeds"):
+        cmb.cmb_spectra(2001)

@@ -259,3 +259,99 @@ def test_sky_config_pol_keys_and_build_sky():
         SkyConfig(cmb_r="0.1")
     with pytest.raises(ConfigError, match=r"sky\.source.*'galaxy30_pol'"):
         SkyConfig(source="galaxy_pol")
+
+
+def _galpol_parts(nside, comp_name, pol_params):
+    """galaxy30_pol_maps with one unit component switched on (all others 0), at nside, and the pixel angles."""
+    from gsc_harmonic.sky.galaxy import Galaxy30Params
+    from gsc_harmonic.sky.galaxy_pol import galaxy30_pol_maps
+    npix = hp.nside2npix(nside)
+    comp = {k: np.zeros(npix) for k in ("thin", "thick", "halo", "loop", "bulge", "regions")}
+    comp[comp_name] = np.ones(npix)
+    p = Galaxy30Params()
+    q, u = galaxy30_pol_maps(comp, p, pol_params, 3, 3 * nside - 1)
+    theta, phi = hp.pix2ang(nside, np.arange(npix))
+    return q, u, theta, phi, p
+
+
+def test_galaxy_pol_coherent_angles_in_closed_form():
+    """No turbulence.  Disk: B = (cos l_B, sin l_B, 0); on the HEALPix basis B.e_theta = a = cos(theta) cos(phi - l_B),
+    B.e_phi = b = sin(l_B - phi), |B_perp|^2 = a^2 + b^2, and an E-vector perpendicular to B_perp with
+    P = f A |B_perp|^2 is Q + iU = -f A (a + ib)^2 (COSMO).  Loop I: an E-vector toward the centre c,
+    Q + iU = f A (c.e_theta + i c.e_phi)^2 / |...|^2 (g = 1)."""
+    quiet = GalaxyPolParams(angle_rms_deg=0.0, frac_eps=0.0)
+    q, u, theta, phi, p = _galpol_parts(16, "thin", quiet)
+    lb = np.radians(quiet.field_l_deg)
+    a, b = np.cos(theta) * np.cos(phi - lb), np.sin(lb - phi)
+    ref = -quiet.thin_frac * p.thin_K * (a + 1j * b) ** 2
+    # closed form against the vector construction: rounding (1e-12 of the amplitude)
+    np.testing.assert_allclose(q + 1j * u, ref, rtol=0, atol=1e-12 * quiet.thin_frac * p.thin_K)
+    q, u, theta, phi, p = _galpol_parts(16, "loop", quiet)
+    lc, bc = np.radians(p.loop_l_deg), np.radians(p.loop_b_deg)
+    c = np.array([np.cos(bc) * np.cos(lc), np.cos(bc) * np.sin(lc), np.sin(bc)])
+    e_t = np.array([np.cos(theta) * np.cos(phi), np.cos(theta) * np.sin(phi), -np.sin(theta)])
+    e_p = np.array([-np.sin(phi), np.cos(phi), np.zeros_like(phi)])
+    z = c @ e_t + 1j * (c @ e_p)
+    ref = quiet.loop_frac * p.loop_K * z ** 2 / np.abs(z) ** 2
+    np.testing.assert_allclose(q + 1j * u, ref, rtol=0, atol=1e-12 * quiet.loop_frac * p.loop_K)
+
+
+def test_galaxy_pol_turbulence_laws():
+    """Fraction modulation M = exp(eps h - eps^2/2) with h a unit-rms field without monopole (l >= 2): the pixel
+    mean of log M is -eps^2/2 and its rms about it eps; h has C_l ~ l^-2.  The angle field is
+    radians(angle_rms_deg) times the first unit-rms field of default_rng((seed, 1)) (the documented stream)."""
+    from gsc_harmonic.sky.galaxy import CALIBRATION_LMAX
+    from gsc_harmonic.sky.random import alm_rms, gaussian_alm
+    nside, eps = 32, 0.3
+    base = GalaxyPolParams(angle_rms_deg=0.0, frac_eps=0.0)
+    q0, u0, *_ = _galpol_parts(nside, "thin", base)
+    q, u, *_ = _galpol_parts(nside, "thin", GalaxyPolParams(angle_rms_deg=0.0, frac_eps=eps))
+    log_m = np.log(np.hypot(q, u) / np.hypot(q0, u0))
+    good = np.hypot(q0, u0) > 1e-3 * np.hypot(q0, u0).max()
+    assert good.mean() > 0.95
+    # pixel quadrature of a band-limited field with no monopole at nside 32: 1e-3 absolute on means of order 0.05
+    assert log_m[good].mean() == pytest.approx(-0.5 * eps ** 2, abs=3e-3)
+    assert log_m[good].std() == pytest.approx(eps, rel=0.05)         # unit rms up to pixelisation and the mask
+    h = np.where(good, (log_m + 0.5 * eps ** 2) / eps, 0.0)
+    cl = hp.anafast(h, lmax=40)
+    ell = np.arange(4, 41)
+    slope = np.polyfit(np.log(ell), np.log(cl[4:41]), 1)[0]
+    assert slope == pytest.approx(-2.0, abs=0.4)                       # cosmic variance of 37 multipoles
+    # the angle field: replay of the documented stream
+    q, u, *_ = _galpol_parts(nside, "thin", GalaxyPolParams(angle_rms_deg=15.0, frac_eps=0.0))
+    dgamma = 0.5 * np.angle((q + 1j * u) / (q0 + 1j * u0))
+    lmax = 3 * nside - 1
+    cl_t = np.zeros(lmax + 1)
+    cl_t[2:] = np.arange(2, lmax + 1) ** -2.0
+    alm = gaussian_alm(cl_t, np.random.default_rng((3, 1)))
+    field = hp.alm2map(alm / alm_rms(alm, min(lmax, CALIBRATION_LMAX)), nside, lmax=lmax, pixwin=False)
+    # exact replay; angles wrapped to (-pi/2, pi/2] by the half-angle: 1e-9 rad
+    np.testing.assert_allclose(dgamma[good], np.radians(15.0) * field[good], rtol=0, atol=1e-9)
+
+
+def test_galaxy_pol_e_b_are_the_spin2_smoothed_expansion_of_its_q_u():
+    """E, B = healpy.map2alm(pol=True, 3 iterations) of the model's Q, U (COSMO, U as built), times the spin-2
+    Gaussian window healpy.gauss_beam(pol=True) (columns 1, 2; not the scalar one); the smoothed sky's Q, U
+    follow the model's, sign included."""
+    from gsc_harmonic.sky.galaxy import galaxy30_parts
+    from gsc_harmonic.sky.galaxy_pol import galaxy30_pol_maps
+    nside, seed, fwhm = 16, 3, 10.0
+    t_alm, comp, p = galaxy30_parts(nside, seed, fwhm_deg=fwhm)
+    lmax = hp.Alm.getlmax(t_alm.size)
+    q, u = galaxy30_pol_maps(comp, p, GalaxyPolParams(), seed, lmax)
+    teb = np.asarray(hp.map2alm([np.zeros_like(q), q, u], lmax=lmax, iter=3, pol=True, use_pixel_weights=False))
+    bl = hp.gauss_beam(np.radians(fwhm), lmax=lmax, pol=True)
+    sky = galaxy30_pol(nside, seed, fwhm_deg=fwhm)
+    got = sky.alm_teb(lmax)
+    for k in (1, 2):
+        # the same healpy operations: rounding (the spin-2 and scalar windows differ by 1 % at l = 47 for 10 deg)
+        np.testing.assert_allclose(got[k], hp.almxfl(teb[k], bl[:, k]), rtol=0, atol=1e-12 * np.abs(got[k]).max())
+    _, qs, us = sky.maps_tqu(2 * nside)
+    assert np.corrcoef(qs, q)[0, 1] > 0.9 and np.corrcoef(us, u)[0, 1] > 0.9   # measured 0.99 at 3 deg
+
+
+def test_galaxy_pol_params_reject_a_monopole_turbulence():
+    """turb_lmin >= 1: C_l ~ l^slope diverges at l = 0."""
+    assert GalaxyPolParams(turb_lmin=1).turb_lmin == 1
+    with pytest.raises(ValueError, match="turb_lmin"):
+        GalaxyPolParams(turb_lmin=0)
