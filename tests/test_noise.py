@@ -317,13 +317,19 @@ def test_one_over_f_filter_is_the_model_amplitude_at_every_frequency():
 
 
 def test_noise_parameter_boundaries():
-    """The documented closed ends: slope -3 is allowed ([-3, 0)); f_min must lie strictly below Nyquist."""
+    """The documented closed ends: slope -3 is allowed ([-3, 0)); f_min must lie strictly below Nyquist and f_s / 20."""
     assert RadiometerNoise(1e-4, 0.1, -3.0).gamma == 3.0
     with pytest.raises(ValueError, match="slope"):
         RadiometerNoise(1e-4, 0.1, -3.0001)
     rng = np.random.default_rng(0)
     with pytest.raises(ValueError, match="Nyquist"):
         OneOverFStream(PAPER_ERA, 4.0, 2.0, rng)
+    # the fit is checked on [10 f_min, f_s / 2]: f_min = f_s / 20 leaves that band empty and is refused
+    # by name (it used to fail inside numpy: "zero-size array to reduction operation maximum")
+    with pytest.raises(ValueError, match=r"f_min = 0\.2 Hz.*f_s / 20 = 0\.2 Hz"):
+        OneOverFStream(PAPER_ERA, 4.0, 0.2, rng)
+    # just inside: a fit whose error is the documented ~1 % (slope -1, 4 poles per decade; measured 0.2 %)
+    assert OneOverFStream(PAPER_ERA, 4.0, 0.19, rng).max_rel_error < 0.02
 
 
 def test_circle_noise_fft_is_the_documented_timeline_with_gaps():

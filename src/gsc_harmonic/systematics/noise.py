@@ -280,7 +280,8 @@ class OneOverFStream:
     fsample : float
         Sampling rate, Hz.
     f_min : float
-        Frequency (Hz) below which the 1/f part is flat.
+        Frequency (Hz) below which the 1/f part is flat; below f_s / 20, so that the
+        band [10 f_min, f_s / 2] of :attr:`max_rel_error` is not empty.
     rng : numpy.random.Generator
         Source of randomness; the initial state is drawn from the stationary law.
     poles_per_decade : int
@@ -295,6 +296,9 @@ class OneOverFStream:
             raise ValueError("OneOverFStream needs noise.f_knee > 0")
         if f_min >= 0.5 * fsample:
             raise ValueError(f"f_min = {f_min} Hz must be below the Nyquist frequency {0.5 * fsample} Hz")
+        if 10.0 * f_min >= 0.5 * fsample:  # max_rel_error's band [10 f_min, f_s / 2] would be empty
+            raise ValueError(f"f_min = {f_min} Hz: the bank is checked on [10 f_min, f_s / 2], which needs "
+                             f"f_min < f_s / 20 = {fsample / 20.0} Hz")
         self.noise = noise
         self.fsample = float(fsample)
         self.f_min = float(f_min)
