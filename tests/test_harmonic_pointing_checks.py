@@ -118,3 +118,22 @@ def test_partial_cover_warns_and_full_cover_does_not(caplog):
     with caplog.at_level("WARNING", logger="gsc_harmonic.convolve.harmonic"):
         HarmonicEngine(sky, regions[:2], st, beam_alm={k: given[k] for k in ("main", "intermediate")})
     assert "do not cover the sphere" in caplog.text
+
+
+def test_polarized_region_with_kmax_below_two_warns(caplog):
+    # a co-polar beam's polarization is its k = 2 (E, B) content: kmax = 1 cuts it (warned), kmax = 2 keeps it
+    from gsc_harmonic.beams.analytic import PolarizedGaussianPattern
+
+    rng = np.random.default_rng(4)
+    n = hp.Alm.getsize(6)
+    alm = (rng.normal(size=(3, n)) + 1j * rng.normal(size=(3, n))) * 1e-3
+    alm[:, :7] = alm[:, :7].real  # m = 0 real
+    sky = Sky(alm=alm, name="polarized")
+    region = Region("main", PolarizedGaussianPattern(3 * DEG), 0.0, 15 * DEG)
+    for kmax, warned in ((1, True), (2, False)):
+        caplog.clear()
+        with caplog.at_level("WARNING", logger="gsc_harmonic.convolve.harmonic"):
+            eng = HarmonicEngine(sky, [region], HarmonicSettings(lmax=6, kmax=kmax, epsilon=1e-6, nthreads=1),
+                                 norm=1.0)
+        assert eng.ncomp == {"main": 3}
+        assert ("polarized but kmax" in caplog.text) is warned, kmax

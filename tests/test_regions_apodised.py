@@ -83,3 +83,17 @@ def test_apodise_width_limits():
             split_regions(p, edges, apodise=w)
     with pytest.raises(ValueError, match=">= 0"):
         split_regions(p, [1.0 * DEG], apodise=-1e-3)
+
+
+def test_region_integral_is_kept_per_quadrature_setting():
+    # J = 1 + 0.5 cos(4 phi) on the cap [0, 30 deg]: the exact integral is 2 pi (1 - cos 30 deg) (the cos 4 phi
+    # term integrates to zero), which nphi = 720 azimuths give to round-off (1e-12); nphi = 4 azimuths alias
+    # cos 4 phi onto a constant, giving exactly 1.5 times it.  Each setting has its own kept value.
+    from gsc_harmonic.beams.analytic import PatternFromFunction
+    from gsc_harmonic.beams.regions import Region, region_integral
+
+    region = Region("cap", PatternFromFunction(lambda t, p: 1.0 + 0.5 * np.cos(4 * p), "quad"), 0.0, 30 * DEG)
+    exact = 2 * np.pi * (1 - np.cos(30 * DEG))
+    assert region_integral(region) == pytest.approx(exact, rel=1e-12)
+    assert region_integral(region, nphi=4) == pytest.approx(1.5 * exact, rel=1e-12)
+    assert region_integral(region) == pytest.approx(exact, rel=1e-12)
