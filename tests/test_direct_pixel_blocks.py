@@ -131,3 +131,39 @@ def test_frames_orthonormal_to_the_stated_tolerance():
     bad[1, 0, 0] += 1e-4
     with pytest.raises(ValueError, match=r"frames\[1\] is not a right-handed orthonormal triad"):
         convolve_direct(bad, _constant_sky(1.0), region, nside=8, norm=1.0)
+
+
+def test_all_sky_sum_of_an_unpolarized_pair_takes_the_intensity_path_bit_for_bit():
+    # docs/conventions.md #25: an intensity-only sky seen by a polarized region, and a polarized sky seen by
+    # an unpolarized one, give the intensity sum bit for bit -- here on the all-sky path, whose pixel blocks
+    # (hence summation order) differ between the intensity and the polarized sums
+    from gsc_harmonic.beams.analytic import PolarizedGaussianPattern
+
+    rng = np.random.default_rng(12)
+    lmax = 16
+    n = hp.Alm.getsize(lmax)
+    teb = (rng.normal(size=(3, n)) + 1j * rng.normal(size=(3, n))) * 1e-3
+    teb[:, :lmax + 1] = teb[:, :lmax + 1].real
+    teb[1:, :2] = 0.0  # E, B from l = 2
+    pol_sky, t_sky = Sky(alm=teb, name="polarized"), Sky(alm=teb[0], name="T only")
+    pol = PolarizedGaussianPattern(30 * DEG, cross_level=0.2)
+    pol_region = Region("far", pol, 5 * DEG, np.pi)
+    plain_region = Region("far", PatternFromPower(pol), 5 * DEG, np.pi)
+    frames = _frames(12, 6)  # 12 samples: one intensity pixel block, two polarized ones at nside 64
+    kw = dict(nside=NSIDE, norm=1.0, method="allsky")
+    plain = convolve_direct(frames, t_sky, plain_region, **kw)
+    assert np.array_equal(convolve_direct(frames, t_sky, pol_region, **kw), plain)
+    assert np.array_equal(convolve_direct(frames, pol_sky, plain_region, **kw), plain)
+    # while the polarized pair does see Q, U (far above round-off)
+    seen = convolve_direct(frames[:2], pol_sky, pol_region, **kw)
+    assert np.max(np.abs(seen - plain[:2])) > 1e-3 * np.max(np.abs(plain))
+
+
+class PatternFromPower(Pattern):
+    """The power of ``inner`` without its polarized response."""
+
+    def __init__(self, inner):
+        self.inner, self.name = inner, f"power of {inner.name}"
+
+    def _power(self, theta, phi):
+        return self.inner._power(theta, phi)
