@@ -97,3 +97,12 @@ def test_region_integral_is_kept_per_quadrature_setting():
     assert region_integral(region) == pytest.approx(exact, rel=1e-12)
     assert region_integral(region, nphi=4) == pytest.approx(1.5 * exact, rel=1e-12)
     assert region_integral(region) == pytest.approx(exact, rel=1e-12)
+
+
+@pytest.mark.parametrize("edges", [[0.0, 5 * DEG], [-1 * DEG, 5 * DEG], [1.2 * DEG, np.pi], [5 * DEG, 1.2 * DEG],
+                                   [1.2 * DEG, 1.2 * DEG]])
+def test_edges_outside_the_open_interval_or_unordered_are_refused_by_name(edges):
+    # an edge on a pole would make an empty region: split_regions refuses it itself, saying the rule
+    p = PolarizedGaussianPattern(3.0 * DEG)
+    with pytest.raises(ValueError, match=r"strictly increasing in \(0, 180\) deg"):
+        split_regions(p, edges)
