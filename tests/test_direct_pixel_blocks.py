@@ -167,3 +167,19 @@ class PatternFromPower(Pattern):
 
     def _power(self, theta, phi):
         return self.inner._power(theta, phi)
+
+
+def test_disc_sum_with_the_pixel_table_above_nside_256():
+    # above nside 256 the pixel-centre table is built afresh (not cached); the disc path takes it when the
+    # discs cover the sky a few times (here 4 caps of 30 deg at nside 512).  Dipole sky T = d.n, uniform J
+    # on the cap: G = (z_bf . d) pi sin^2(30 deg) / norm exactly; the refined sharp edge leaves ~1e-5 of
+    # |d| pi sin^2(30 deg) (measured 1.5e-6), a table in the wrong pixel order an error of order one
+    d = np.array([0.3, -0.5, 0.8])
+    alm = np.zeros(hp.Alm.getsize(1), dtype=complex)
+    alm[hp.Alm.getidx(1, 1, 0)] = np.sqrt(4 * np.pi / 3) * d[2]
+    alm[hp.Alm.getidx(1, 1, 1)] = np.sqrt(2 * np.pi / 3) * (-d[0] + 1j * d[1])
+    frames = _frames(4, 8)
+    g = convolve_direct(frames, Sky(alm=alm, name="dipole"), Region("cap", Uniform(), 0.0, 30 * DEG), nside=512,
+                        norm=1.0, method="disc")
+    scale = np.linalg.norm(d) * np.pi * np.sin(30 * DEG) ** 2
+    np.testing.assert_allclose(g, (frames[:, 2] @ d) * np.pi * np.sin(30 * DEG) ** 2, rtol=0, atol=2e-5 * scale)
