@@ -183,3 +183,24 @@ def test_disc_sum_with_the_pixel_table_above_nside_256():
                         norm=1.0, method="disc")
     scale = np.linalg.norm(d) * np.pi * np.sin(30 * DEG) ** 2
     np.testing.assert_allclose(g, (frames[:, 2] @ d) * np.pi * np.sin(30 * DEG) ** 2, rtol=0, atol=2e-5 * scale)
+
+
+def test_beam_centred_on_pixel_centres_counts_the_centre_pixel():
+    # beam centre z_bf exactly on a pixel centre n_p: n_p . z_bf rounds to 1 or just above it, and the
+    # pixel is at theta_bf = 0 (arccos of the clipped cosine), inside [0, theta_hi].  With a cap smaller
+    # than a pixel and the plain centre sum (edge_refine = 0) the sum is that pixel alone:
+    # G = J T_p Omega_pix / norm, J = 1 (to round-off, 1e-12); a NaN theta_bf would drop the pixel
+    nside = 64
+    rng = np.random.default_rng(99)
+    pix = rng.choice(hp.nside2npix(nside), 300, replace=False)
+    z = np.transpose(hp.pix2vec(nside, pix))
+    x = np.cross(z, rng.normal(size=(pix.size, 3)))
+    x /= np.linalg.norm(x, axis=1)[:, None]
+    frames = np.ascontiguousarray(np.stack([x, np.cross(z, x), z], axis=1))
+    tmap = np.zeros(hp.nside2npix(nside))
+    tmap[pix] = rng.uniform(1.0, 2.0, pix.size)
+    region = Region("main", Uniform(), 0.0, 0.2 * hp.nside2resol(nside))
+    for method in ("disc", "allsky"):
+        g = convolve_direct(frames, Sky(map=tmap), region, nside=nside, norm=2.0, method=method, edge_refine=0)
+        expected = tmap[pix] * hp.nside2pixarea(nside) / 2.0
+        np.testing.assert_allclose(g, expected, rtol=1e-12, err_msg=method)
