@@ -409,3 +409,175 @@ def test_options_of_their_own_sky_are_accepted():
     assert cfg.sky.cmb_r == 0.01
     cfg = apply_overrides(RunConfig(), ['sky.source="maps/x.fits"', 'sky.pol_convention="IAU"'])
     assert cfg.sky.pol_convention == "IAU"
+
+
+# -------------------------------------------------------------- mutation audit: gaps closed
+# Each test below pins a documented value or rule that a deliberate bug (a bound, a default, a
+# dropped check) left untested; the expected values come from the docstrings and docs, not the code.
+@pytest.mark.parametrize("names", [("main", "2nd", "far"), ("main", "inter mediate", "far"), ("main", "", "far")])
+def test_region_names_must_be_identifiers(names):
+    # BeamConfig: "unique identifiers; used as HDF5 dataset and FITS column names": no leading digit
+    with pytest.raises(ConfigError) as exc:
+        BeamConfig(region_names=names)
+    assert exc.value.key == "beam.region_names" and repr(list(names)) in str(exc.value)
+    assert BeamConfig(region_names=("_main", "i2", "F")).region_names == ("_main", "i2", "F")
+
+
+@pytest.mark.parametrize("name", ["1a", "a b", "a-b", ""])
+def test_detector_names_must_be_identifiers(name):
+    # ScanConfig.detector_names: "one label per detector (identifiers, unique)"
+    with pytest.raises(ConfigError) as exc:
+        ScanConfig(detector_names=(name,))
+    assert exc.value.key == "scan.detector_names" and repr(name) in str(exc.value)
+    assert ScanConfig(detector_names=("_d1",)).detectors()[0].name == "_d1"
+
+
+def test_detector_names_must_be_unique():
+    with pytest.raises(ConfigError, match=r"'scan\.detector_names'.*\['a', 'a'\].*unique"):
+        ScanConfig(detector_names=("a", "a"), detector_psi_pol_deg=(0.0, 45.0))
+    with pytest.raises(ConfigError, match=r"'scan\.detector_names'.*unique"):
+        ScanConfig(preset="planck", detector_names=("a", "b", "a", "c"))
+
+
+def test_planck_preset_defaults_are_the_documented_ones():
+    # ScanConfig docstring: alpha 85 deg, 1 rpm, 32.5 Hz, 1-h periods, 360 / 365.25 deg per day, stepped
+    s = ScanConfig(preset="planck")
+    assert (s.boresight_alpha_deg, s.spin_rpm, s.sample_rate_hz) == (85.0, 1.0, 32.5)
+    assert s.pointing_period_s == 3600.0 and s.axis_motion == "stepped"
+    assert s.spin_axis_rate_deg_per_day == 360.0 / 365.25
+    # "follows the Sun: 2.4641 arcmin per 1-h period" (deg/day x 1/24 day x 60 arcmin/deg)
+    assert abs(s.spin_axis_rate_deg_per_day * (s.pointing_period_s / 86400.0) * 60.0 - 2.4641) < 5e-5
+    # shared keys: a Julian year, precession period half of it
+    assert (s.mission_days, s.precession_period_days, s.precession_beta_deg) == (365.25, 182.625, 0.0)
+
+
+def test_spin_period_is_seconds_per_revolution():
+    # spin_period_s = 60 / spin_rpm: 1 rpm is a 60-s spin, 2.5 rpm a 24-s one
+    assert ScanConfig(preset="planck").spin_period_s == 60.0
+    assert ScanConfig(preset="planck", spin_rpm=2.5).spin_period_s == 24.0
+
+
+_PAPER_ONLY_VALUES = {"alpha_deg": 90.0, "theta_b_deg": 4.0, "phi_b_deg": 100.0, "n_spin": 7, "n_samples": 9}
+_PLANCK_ONLY_VALUES = {"boresight_alpha_deg": 80.0, "spin_rpm": 2.0, "sample_rate_hz": 50.0,
+                       "pointing_period_s": 1800.0, "spin_axis_rate_deg_per_day": 0.0,
+                       "axis_motion": "continuous", "detector_theta_b_deg": [4.0], "detector_phi_b_deg": [150.0]}
+
+
+@pytest.mark.parametrize("preset, key, value",
+                         [("planck", k, v) for k, v in _PAPER_ONLY_VALUES.items()]
+                         + [("paper", k, v) for k, v in _PLANCK_ONLY_VALUES.items()])
+def test_a_key_of_the_other_preset_is_refused(preset, key, value):
+    # ScanConfig.preset: "A key of the other preset must keep its default (an error otherwise)"
+    with pytest.raises(ConfigError) as exc:
+        config_from_dict({"scan": {"preset": preset, key: value}}, source="p.toml")
+    msg = str(exc.value)
+    assert exc.value.key == f"scan.{key}" and f"'scan.{key}' in p.toml" in msg
+    assert f"not read by the {preset!r} preset" in msg
+    # the same value under its own preset is accepted
+    own = "paper" if preset == "planck" else "planck"
+    one_detector = {"detector_names": ["d"], "detector_theta_b_deg": [4.0], "detector_phi_b_deg": [150.0],
+                    "detector_psi_pol_deg": [0.0]}
+    detectors = one_detector if key.startswith("detector_") else {}
+    scan = config_from_dict({"scan": {"preset": own, **detectors, key: value}}).scan
+    assert getattr(scan, key) == (tuple(value) if isinstance(value, list) else value)
+
+
+def test_legacy_detector_lists_are_read_as_given_by_the_planck_preset():
+    # only a *paper*-preset file holding the old planck default is read as the paper's default
+    legacy = dict(detector_names=("lfi30_a", "lfi30_b"), detector_theta_b_deg=(5.62, 5.62),
+                  detector_phi_b_deg=(126.03, 233.97), detector_psi_pol_deg=(0.0, 0.0))
+    dets = ScanConfig(preset="planck", **legacy).detectors()
+    assert dets == (("lfi30_a", 5.62, 126.03, 0.0), ("lfi30_b", 5.62, 233.97, 0.0))
+
+
+def test_zero_samples_per_ring_is_refused():
+    # n_samples >= 1 (and n_spin >= 1): the bound itself, not only a negative value
+    for key in ("n_samples", "n_spin"):
+        with pytest.raises(ConfigError, match=rf"'scan\.{key}'.*0.*must satisfy 1 <= {key}"):
+            ScanConfig(**{key: 0})
+
+
+def test_apodisation_taper_must_stay_below_180_degrees():
+    # BeamConfig.apodise_deg: each taper [edge - w/2, edge + w/2] must stay inside the open (0, 180)
+    with pytest.raises(ConfigError) as exc:
+        BeamConfig(edges_deg=(1.2, 179.0), apodise_deg=2.0)  # 179 + 1 reaches 180
+    assert exc.value.key == "beam.apodise_deg" and "2.0" in str(exc.value)
+    assert BeamConfig(edges_deg=(1.2, 179.0), apodise_deg=1.9).apodise_deg == 1.9  # 179.95 < 180
+    with pytest.raises(ConfigError, match=r"'beam\.apodise_deg'"):
+        BeamConfig(edges_deg=(1.2, 179.5), apodise_deg=2.0)  # 180.5: beyond the pole
+
+
+def test_seed_zero_is_valid():
+    # SkyConfig.seed: ">= 0"
+    assert SkyConfig(seed=0).seed == 0
+    with pytest.raises(ConfigError, match=r"'sky\.seed'.*-1"):
+        SkyConfig(seed=-1)
+
+
+def test_documented_engine_and_mission_defaults():
+    # docs/performance.md and docs/polarization.md: the default lmax/kmax are [383, 383, 191] / [8, 32, 64]
+    e = EngineConfig()
+    assert (e.lmax, e.kmax) == ((383, 383, 191), (8, 32, 64))
+    # docs/mission.md: chunks of 24 one-hour periods by default; ring sets are the default
+    m = RunConfig().mission
+    assert m.chunk_periods == 24 and m.ring_set_reuse is True
+
+
+def test_kmax_may_equal_lmax_but_not_exceed_it():
+    # EngineConfig: "kmax <= lmax" per region: the boundary is accepted, one more refused
+    assert EngineConfig(lmax=(10, 10, 10), kmax=(0, 10, 10)).kmax == (0, 10, 10)
+    with pytest.raises(ConfigError, match=r"'engine\.kmax'.*\[0, 10, 11\].*element 2 exceeds engine\.lmax\[2\] = 10"):
+        EngineConfig(lmax=(10, 10, 10), kmax=(0, 10, 11))
+
+
+def test_file_suffixes_are_case_insensitive(tmp_path):
+    # config.choices: GRASP_SUFFIXES and FITS_SUFFIXES are accepted in any case
+    b = BeamConfig(main="/x/MAIN.GRD", far="/x/Far.Cut")
+    assert (b.main, b.far) == ("/x/MAIN.GRD", "/x/Far.Cut")
+    cfg = load_config(write(tmp_path / "c.toml", '[sky]\nsource = "SKY.FITS.GZ"\n'))
+    assert cfg.sky.source == str(tmp_path.resolve() / "SKY.FITS.GZ") and cfg.sky.is_file
+
+
+def test_home_directory_in_a_path_is_expanded(tmp_path, monkeypatch):
+    # toml_io._resolve_path: "~" is expanded (then the path is absolute and normalised)
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    cfg = config_from_dict({"beam": {"main": "~/beams/../beams/m.grd"}, "sky": {"source": "~/sky.fits"}},
+                           base_dir=tmp_path / "elsewhere")
+    assert cfg.beam.main == str(tmp_path / "home" / "beams" / "m.grd")
+    assert cfg.sky.source == str(tmp_path / "home" / "sky.fits")
+
+
+def test_file_that_is_not_utf8_is_a_config_error_naming_it(tmp_path):
+    # load_config: a file that cannot be read as TOML (which is UTF-8) raises ConfigError naming the file
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(b"[output]\ndirectory = \"r\xe9sultats\"\n")  # latin-1 e-acute: not UTF-8
+    with pytest.raises(ConfigError) as exc:
+        load_config(path)
+    assert str(path) in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_written_toml_is_headed_by_the_package_version():
+    # config_to_toml: "TOML text, headed by a comment naming the package version"
+    from gsc_harmonic import __version__
+
+    first = config_to_toml(RunConfig()).splitlines()[0]
+    assert first.startswith("#") and f"gsc_harmonic {__version__}" in first
+
+
+def test_configuration_that_is_not_a_table_is_a_config_error():
+    # config_from_dict: a non-mapping is a ConfigError naming its source, not an AttributeError
+    with pytest.raises(ConfigError, match=r"configuration from x\.toml must be a table, got list"):
+        config_from_dict([("scan", {})], source="x.toml")  # type: ignore[arg-type]
+
+
+def test_unknown_sky_source_is_shown_as_given(tmp_path):
+    # only a FITS path is resolved against the file's directory; a misspelt built-in name is quoted as written
+    with pytest.raises(ConfigError) as exc:
+        load_config(write(tmp_path / "c.toml", '[sky]\nsource = "galaxy31"\n'))
+    assert exc.value.value == "galaxy31" and "'sky.source'" in str(exc.value) and " 'galaxy31' " in str(exc.value)
+
+
+def test_override_bare_string_is_stripped():
+    # apply_overrides: spaces around '=' do not reach the value, for a bare string as for a number
+    cfg = apply_overrides(RunConfig(), ["sky.source = spot_ngp ", "engine.kind= direct"])
+    assert (cfg.sky.source, cfg.engine.kind) == ("spot_ngp", "direct")
