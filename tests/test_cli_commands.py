@@ -162,3 +162,103 @@ def test_compare_refuses_an_unusable_out_in_one_line(kind, tmp_path, capsys, mon
         assert out.read_text() == "x"
     else:
         assert sorted(p.name for p in out.iterdir()) == ["keep.txt"] and (out / "keep.txt").read_text() == "mine"
+
+
+# ------------------------------------------------------------------ mutation audit: options reach their keys
+# In-process runs with the pipeline stubbed: what each option and [output] key hands to the run (fast).
+class _Recorder:
+    def __init__(self, monkeypatch):
+        from types import SimpleNamespace
+
+        self.calls = {}
+        products = SimpleNamespace(signals={"main": np.zeros(3)}, engine="stub", pixel=np.zeros(3, dtype=int),
+                                   fractions={"main": 1.0})
+
+        def prepare(out, *, kind, identity, overwrite, resume):
+            self.calls["prepare"] = dict(out=str(out), kind=kind, overwrite=overwrite, resume=resume)
+
+        def simulate(cfg, *, progress, comm):
+            self.calls["simulate"] = dict(cfg=cfg, progress=progress)
+            return products
+
+        def write_run(out, cfg, prods, *, figures):
+            self.calls["write_run"] = dict(out=str(out), figures=figures)
+
+        monkeypatch.setattr(cli, "prepare_run_dir", prepare)
+        monkeypatch.setattr(cli, "simulate", simulate)
+        monkeypatch.setattr(cli, "write_run", write_run)
+        monkeypatch.setattr(cli, "run_mission", lambda *a, **k: pytest.fail("run_mission was called"))
+
+
+def test_run_options_and_output_keys_reach_the_run(tmp_path, capsys, monkeypatch):
+    rec = _Recorder(monkeypatch)
+    out = str(tmp_path / "a")
+    # defaults: the configured engine, figures on, no overwrite, progress shown
+    assert run_main(["run", "--out", out, *_sets(SMALL)]) == 0
+    assert rec.calls["prepare"] == dict(out=out, kind="paper", overwrite=False, resume=False)
+    assert rec.calls["simulate"]["cfg"].engine.kind == "harmonic" and rec.calls["simulate"]["progress"] is True
+    assert rec.calls["write_run"] == dict(out=out, figures=True)
+    assert f"wrote {out}/ (stub engine, 3 samples" in capsys.readouterr().out
+    # the options: --engine, --overwrite, --no-figures, -q
+    assert run_main(["-q", "run", "--out", out, "--engine", "direct", "--overwrite", "--no-figures",
+                     *_sets(SMALL)]) == 0
+    assert rec.calls["simulate"]["cfg"].engine.kind == "direct" and rec.calls["simulate"]["progress"] is False
+    assert rec.calls["prepare"]["overwrite"] is True and rec.calls["write_run"]["figures"] is False
+    assert capsys.readouterr().out == ""
+    # the [output] keys stand in for --out, --overwrite and --no-figures
+    other = str(tmp_path / "b")
+    assert run_main(["-q", "run", *_sets(SMALL), "--set", f"output.directory={other}", "--set",
+                     "output.overwrite=true", "--set", "output.figures=false"]) == 0
+    assert rec.calls["prepare"] == dict(out=other, kind="paper", overwrite=True, resume=False)
+    assert rec.calls["write_run"] == dict(out=other, figures=False)
+    # --out wins over output.directory
+    assert run_main(["-q", "run", "--out", out, *_sets(SMALL), "--set", f"output.directory={other}"]) == 0
+    assert rec.calls["prepare"]["out"] == out
+
+
+def test_run_without_an_output_directory_is_refused(capsys, monkeypatch):
+    _Recorder(monkeypatch)
+    assert run_main(["run", *_sets(SMALL)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no output directory" in err and "--out" in err
+
+
+def test_planck_run_with_the_direct_engine_is_refused(tmp_path, capsys, monkeypatch):
+    _Recorder(monkeypatch)
+    assert run_main(["run", "--out", str(tmp_path / "m"), "--engine", "direct", "--set", "scan.preset=planck"]) == 2
+    err = capsys.readouterr().err
+    assert "harmonic engine only" in err and err.count("\n") == 1
+    assert not (tmp_path / "m").exists()
+
+
+def test_plan_hands_target_and_memory_limit_in_bytes(monkeypatch):
+    seen = {}
+
+    def plan_command(cfg, *, target, memory_limit_bytes):
+        seen.update(cfg=cfg, target=target, limit=memory_limit_bytes)
+        return 0
+
+    monkeypatch.setattr(cli, "plan_command", plan_command)
+    assert run_main(["plan", *_sets(SMALL)]) == 0
+    # the help's defaults: --target 1e-3, no limit given (the planner takes 90 % of available memory)
+    assert seen["target"] == 1e-3 and seen["limit"] is None
+    assert seen["cfg"] == apply_overrides(load_config(None), SMALL)
+    assert run_main(["plan", "--target", "0.02", "--memory-limit-gib", "1.5"]) == 0
+    assert seen["target"] == 0.02 and seen["limit"] == 1610612736  # 1.5 GiB = 1.5 x 2^30 bytes
+
+
+@pytest.mark.parametrize("flags, level", [([], "WARNING"), (["-q"], "ERROR"), (["-v"], "INFO"),
+                                          (["-vv"], "DEBUG")])
+def test_verbosity_flags_set_the_package_log_level(flags, level, monkeypatch):
+    import logging
+
+    # --help: "-v: info, -vv: debug"; -q: "only errors"
+    seen = {}
+
+    def show_config(args):
+        seen["level"] = logging.getLogger("gsc_harmonic").level
+        return 0
+
+    monkeypatch.setattr(cli, "_cmd_show_config", show_config)
+    assert run_main([*flags, "show-config"]) == 0
+    assert logging.getLevelName(seen["level"]) == level
