@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import tomllib
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from gsc_harmonic.config import (
     BeamConfig,
     ConfigError,
     EngineConfig,
+    MissionConfig,
     OutputConfig,
     RunConfig,
     ScanConfig,
@@ -521,6 +523,14 @@ def test_documented_engine_and_mission_defaults():
     # docs/mission.md: chunks of 24 one-hour periods by default; ring sets are the default
     m = RunConfig().mission
     assert m.chunk_periods == 24 and m.ring_set_reuse is True
+    # every MissionConfig default is the one its docstring states ("Default ``...``", TOML spelling)
+    doc = MissionConfig.__doc__
+    for f in dataclasses.fields(MissionConfig):
+        block = re.search(rf"^    {f.name} : .*?(?=^    \w+ : |\Z)", doc, re.M | re.S)
+        assert block, f.name
+        stated = re.search(r"Default ``(.+?)``", block.group(0))
+        assert stated, f"MissionConfig.{f.name}: no default stated"
+        assert tomllib.loads(f"v = {stated.group(1)}")["v"] == f.default, f.name
 
 
 def test_kmax_may_equal_lmax_but_not_exceed_it():

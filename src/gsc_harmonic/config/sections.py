@@ -462,25 +462,28 @@ class MissionConfig:
     chunk_periods : int
         Pointing periods computed, written and committed per chunk, >= 1
         (memory per chunk ~ 0.3 GB per 24 one-hour periods at 32.5 Hz).
+        Default ``24``.
     ring_set_reuse : bool
         Compute each pointing period's circle once and store the TOD as a ring
         set (n_periods, samples_per_spin); exact, and used only when the sample
         phases repeat (integer samples per spin and spins per period, stepped
-        spin axis): otherwise the full time line is computed.
+        spin axis): otherwise the full time line is computed.  Default ``true``.
     write_tod : bool
         Write the signal streams to ``mission.h5`` (false: maps only).
+        Default ``true``.
     tod_precision : str
         ``"float64"`` or ``"float32"`` signal datasets (the engine computes in
-        float64 either way).
+        float64 either way).  Default ``"float64"``.
     write_pointing : bool
         Also write theta, phi, psi (float64) and the pixel (int64) per sample.
+        Default ``false``.
     compression : str
         HDF5 filter of the TOD datasets: ``"auto"`` (gzip for a time line, none
         for a ring set), ``"gzip"`` (level 1, with shuffle), ``"lzf"`` (with
         shuffle; h5py's filter, fast but not in every HDF5 reader) or
         ``"none"``.  A time line repeats every spin, which gzip's 32 kB window
         finds (~40x smaller); a ring set is already that compact, so gzip
-        would only add time.
+        would only add time.  Default ``"auto"``.
     """
 
     _section: ClassVar[str] = "mission"
