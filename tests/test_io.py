@@ -1,6 +1,7 @@
 """On-disk products: the HDF5 layout of docs/file_formats.md, FITS maps, JSON, atomic writes."""
 from __future__ import annotations
 
+import errno
 import json
 import os
 import signal
@@ -13,11 +14,18 @@ import h5py
 import healpy as hp
 import numpy as np
 import pytest
+from astropy.io import fits as afits
 
 import gsc_harmonic
 from gsc_harmonic.config import RunConfig, config_to_toml
 from gsc_harmonic.io.atomic import atomic_path, read_json, write_json, write_text
-from gsc_harmonic.io.maps_fits import read_iqu_maps_fits, read_maps_fits, write_iqu_maps_fits, write_maps_fits
+from gsc_harmonic.io.maps_fits import (
+    fits_has_qu_columns,
+    read_iqu_maps_fits,
+    read_maps_fits,
+    write_iqu_maps_fits,
+    write_maps_fits,
+)
 from gsc_harmonic.io.run_dir import prepare_output_dir
 from gsc_harmonic.io.tod_h5 import read_tod_h5, write_detector_tod_h5, write_tod_h5
 
@@ -321,3 +329,148 @@ def test_prepare_output_dir(tmp_path):
     f.write_text("")
     with pytest.raises(FileExistsError, match="not a directory"):
         prepare_output_dir(f, overwrite=True)
+
+
+# ------------------------------------------------------------------ mutation audit: atomic writes
+def test_atomic_path_fsyncs_the_temporary_file_before_the_rename(tmp_path, monkeypatch):
+    # the order is the guarantee: data on disk first, then the name (a crash after a rename of an
+    # unflushed file can leave a complete-looking name over missing data)
+    events = []
+    real_fsync, real_replace = os.fsync, os.replace
+    monkeypatch.setattr(os, "fsync", lambda fd: (events.append(("fsync", os.readlink(f"/proc/self/fd/{fd}"))),
+                                                 real_fsync(fd)))
+    monkeypatch.setattr(os, "replace", lambda a, b: (events.append(("replace", str(a), str(b))),
+                                                     real_replace(a, b)))
+    final = tmp_path / "summary.json"
+    write_text(final, "{}\n")
+    tmp = str(tmp_path / f".summary.json.tmp-{os.getpid()}")
+    assert events == [("fsync", tmp), ("replace", tmp, str(final))]
+
+
+def test_atomic_path_never_renames_a_stale_temporary_file(tmp_path):
+    # a temporary file left by a killed process that had our pid is removed first: a body that
+    # writes nothing must not publish it under the final name
+    final = tmp_path / "tod.h5"
+    (tmp_path / f".tod.h5.tmp-{os.getpid()}").write_bytes(b"half a file")
+    with pytest.raises(FileNotFoundError, match="nothing was written"):
+        with atomic_path(final):
+            pass
+    assert not final.exists() and no_temporaries(tmp_path)
+
+
+def test_write_text_is_utf8(tmp_path):
+    # config.toml may carry non-ASCII text (a path, a comment); TOML files are UTF-8 by definition
+    text = 'directory = "/données/Ω"\n'
+    p = write_text(tmp_path / "config.toml", text)
+    assert p.read_bytes() == text.encode("utf-8")
+
+
+def test_os_error_naming_keeps_another_file_and_drops_the_temporary(tmp_path):
+    from gsc_harmonic.io.atomic import os_error_naming
+    final, tmp = tmp_path / "maps.fits", tmp_path / ".maps.fits.tmp-1"
+    other = tmp_path / "sky.fits"
+    e = os_error_naming(OSError(errno.EACCES, "Permission denied", str(other)), final, tmp)
+    assert isinstance(e, PermissionError) and str(final) in str(e) and str(other) in str(e)
+    e = os_error_naming(OSError(errno.ENOSPC, "No space left on device", str(tmp)), final, tmp)
+    assert str(e) == f"[Errno {errno.ENOSPC}] cannot write {final}: No space left on device"  # tmp not named
+    named = OSError(errno.ENOSPC, f"cannot write {final}")
+    assert os_error_naming(named, final, tmp) is named  # already names it: unchanged
+
+
+# ------------------------------------------------------------------ mutation audit: tod.h5 attributes
+def test_tod_h5_group_and_pixel_attributes(tmp_path, tod):
+    # docs/file_formats.md, tod.h5: pointing groups units = "rad" and coord; pixel ordering RING and nside;
+    # signal groups and datasets units (the root's, here a caller's "mK" that must win over the default "K")
+    tod["attrs"].update(units="mK", coord="E")
+    path = write_tod_h5(tmp_path / "tod.h5", **tod)
+    with h5py.File(path, "r") as f:
+        assert f.attrs["units"] == "mK" and f.attrs["coord"] == "E"
+        assert f["pointing"].attrs["units"] == "rad" and f["pointing"].attrs["coord"] == "E"
+        assert f["pointing/pixel"].attrs["ordering"] == "RING" and f["pointing/pixel"].attrs["nside"] == 8
+        assert f["signal"].attrs["units"] == "mK" and f["signal/far"].attrs["units"] == "mK"
+    pointing, signals = _detector_tod(tod)
+    path = write_detector_tod_h5(tmp_path / "tod2.h5", pointing=pointing, signals=signals, attrs=tod["attrs"])
+    with h5py.File(path, "r") as f:
+        for g in ("pointing", "pointing/a", "pointing/b"):
+            assert f[g].attrs["units"] == "rad" and f[g].attrs["coord"] == "E", g
+        assert f["pointing/b/pixel"].attrs["ordering"] == "RING" and f["pointing/b/pixel"].attrs["nside"] == 8
+        assert f["signal"].attrs["units"] == "mK" and f["signal/b"].attrs["units"] == "mK"
+
+
+def test_tod_h5_refuses_bad_names_and_detector_orders(tmp_path, tod):
+    for bad in ("a/b", ".hidden", ""):
+        with pytest.raises(ValueError, match="cannot be an HDF5 dataset name"):
+            write_tod_h5(tmp_path / "a.h5", **dict(tod, signals={bad: tod["signals"]["main"]}))
+    pointing, signals = _detector_tod(tod)
+    with pytest.raises(ValueError, match="same detectors, in order"):  # the same names, another order
+        write_detector_tod_h5(tmp_path / "a.h5", pointing=pointing, signals={"b": signals["b"], "a": signals["a"]},
+                              attrs=tod["attrs"])
+    with pytest.raises(ValueError, match="cannot be an HDF5 group name"):
+        write_detector_tod_h5(tmp_path / "a.h5", pointing={"x/y": pointing["a"]}, signals={"x/y": signals["a"]},
+                              attrs=tod["attrs"])
+    assert not (tmp_path / "a.h5").exists() and no_temporaries(tmp_path)
+
+
+# ------------------------------------------------------------------ mutation audit: maps.fits
+def test_maps_fits_refuses_bad_nside_coord_and_a_hits_region(tmp_path):
+    npix = hp.nside2npix(3)  # 108: a valid ring count, not a power of two
+    with pytest.raises(ValueError, match="power of 2"):
+        write_maps_fits(tmp_path / "m.fits", {"main": np.zeros(npix)}, np.zeros(npix, int), nside=3)
+    with pytest.raises(ValueError, match="coord must be"):
+        write_maps_fits(tmp_path / "m.fits", {"main": np.zeros(192)}, np.zeros(192, int), nside=4, coord="Q")
+    with pytest.raises(ValueError, match="reserved for the hit count"):
+        write_maps_fits(tmp_path / "m.fits", {"main": np.zeros(192), "hits": np.zeros(192)}, np.zeros(192, int),
+                        nside=4)
+    assert not (tmp_path / "m.fits").exists() and no_temporaries(tmp_path)
+
+
+def test_maps_fits_column_formats_and_gzip(tmp_path, rng):
+    # read with astropy, not healpy: the stored formats are float64 ('D') for maps and int64 ('K') for hits,
+    # and a ".fits.gz" path holds a gzip stream (magic bytes 1f 8b)
+    hits = rng.integers(0, 2**40, 192)  # beyond float32 and int32
+    for name in ("maps.fits", "maps.fits.gz"):
+        path = write_maps_fits(tmp_path / name, {"main": rng.normal(size=192)}, hits, nside=4, coord="E")
+        with afits.open(path) as hdul:
+            cols = hdul[1].columns
+            assert [c.format for c in cols] == ["D", "K"] and cols.names == ["main", "hits"]
+            np.testing.assert_array_equal(hdul[1].data["hits"].ravel(), hits)
+            assert hdul[1].header["COORDSYS"] == "E"
+        assert (path.read_bytes()[:2] == b"\x1f\x8b") == name.endswith(".gz")
+    assert no_temporaries(tmp_path)
+
+
+def test_iqu_maps_fits_header_threshold_and_extra_columns(tmp_path, rng):
+    # RCONDMIN is the threshold given (here not the default 1e-3); POLAR = T, POLCCONV = COSMO
+    iqu = {"main": rng.normal(size=(3, 192))}
+    path = write_iqu_maps_fits(tmp_path / "m.fits", iqu, np.ones(192, int), nside=4, rcond_threshold=0.02)
+    with afits.open(path) as hdul:
+        h = hdul[1].header
+        assert h["RCONDMIN"] == 0.02 and h["POLAR"] is True and h["POLCCONV"] == "COSMO"
+    # a table with I, Q, U columns and one more map is not an I, Q, U maps file
+    cols = {"main_I": iqu["main"][0], "main_Q": iqu["main"][1], "main_U": iqu["main"][2], "other": iqu["main"][0]}
+    extra = write_maps_fits(tmp_path / "x.fits", cols, np.ones(192, int), nside=4)
+    with pytest.raises(ValueError, match="not an I, Q, U maps file"):
+        read_iqu_maps_fits(extra)
+
+
+@pytest.mark.parametrize("names, expected", [
+    (["I_STOKES", "Q_STOKES", "U_STOKES"], True),
+    (["TEMPERATURE", "Q_POLARISATION", "U_POLARISATION"], True),
+    (["main_I", "main_Q", "main_U", "hits"], True),
+    (["main", "intermediate", "far", "hits"], False),
+    (["I_STOKES", "HITS", "II_COV"], False),
+    (["I_STOKES", "Q2", "U2"], False),  # a digit is part of the word: Q2 is not Q
+])
+def test_fits_has_qu_columns(tmp_path, names, expected):
+    cols = [afits.Column(name=n, format="D", array=np.zeros(12)) for n in names]
+    path = tmp_path / "t.fits"
+    afits.HDUList([afits.PrimaryHDU(), afits.BinTableHDU.from_columns(cols)]).writeto(path)
+    assert fits_has_qu_columns(path) is expected
+
+
+def test_fits_has_qu_columns_skips_the_pixel_column_of_a_partial_sky(tmp_path):
+    path = tmp_path / "partial.fits"
+    hp.write_map(path, [np.ones(192)] * 3, partial=True, column_names=["I_STOKES", "Q_STOKES", "U_STOKES"])
+    with afits.open(path) as hdul:
+        assert hdul[1].columns.names[0] == "PIXEL"  # healpy's explicit index column comes first
+    assert fits_has_qu_columns(path) is True
