@@ -9,11 +9,13 @@ matches or the refusal names it).
 from __future__ import annotations
 
 import errno
+import json
 import os
 import signal
 import subprocess
 import sys
 import textwrap
+import threading
 from datetime import datetime
 from pathlib import Path
 
@@ -31,17 +33,24 @@ from gsc_harmonic.beams.analytic import SchematicPattern
 from gsc_harmonic.beams.regions import split_regions
 from gsc_harmonic.config import MissionConfig, RunConfig, apply_overrides, load_config
 from gsc_harmonic.convolve.harmonic import HarmonicEngine, HarmonicSettings
+from gsc_harmonic.io import run_dir as run_dir_module
 from gsc_harmonic.io.atomic import write_text
 from gsc_harmonic.io.run_dir import (
     OutputDirInUseError,
+    ResumeRefusedError,
+    abandon_run_dir,
     foreign_entries,
     prepare_run_dir,
 )
 from gsc_harmonic.io.run_manifest import (
     FORMAT,
     MANIFEST,
+    begin_run,
     describe_differences,
+    file_sha256,
+    finish_run,
     identity_differences,
+    is_temporary,
     read_manifest,
     run_identity,
 )
@@ -460,3 +469,157 @@ def test_fifo_sky_is_refused_by_the_cli_without_blocking(tmp_path):
     assert res.returncode == 2, res.stderr
     err = res.stderr.strip().splitlines()
     assert len(err) == 1 and "sky.fits" in err[0] and "regular file" in err[0], err
+
+
+def _complete_run(path, kind="paper", identity=None, names=("tod.h5", "maps.fits")):
+    """A finished run written by the manifest's own functions: products, then run.json complete."""
+    begin_run(path, kind, identity or {"a": 1})
+    files = []
+    for n in names:
+        (path / n).parent.mkdir(parents=True, exist_ok=True)
+        (path / n).write_bytes(b"x" * 7)
+        files.append(path / n)
+    return finish_run(path, read_manifest(path), files)
+
+
+# ------------------------------------------------------------------ mutation audit: the manifest
+def test_finish_run_lists_files_sorted_with_sizes_and_refuses_outside_ones(tmp_path):
+    begin_run(tmp_path, "compare", {"a": 1})
+    for name, size in (("z.txt", 3), ("figures/b.png", 5), ("a.md", 1)):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        (tmp_path / name).write_bytes(b"x" * size)
+    m = finish_run(tmp_path, read_manifest(tmp_path), [tmp_path / "z.txt", tmp_path / "figures/b.png",
+                                                        tmp_path / "a.md"])
+    # docs/file_formats.md: every product file, {"path", "bytes"}, sorted by path
+    expected = [{"path": "a.md", "bytes": 1}, {"path": "figures/b.png", "bytes": 5}, {"path": "z.txt", "bytes": 3}]
+    assert m["files"] == expected and json.loads((tmp_path / MANIFEST).read_text())["files"] == expected
+    outside = tmp_path.parent / "elsewhere.txt"
+    outside.write_text("x")
+    with pytest.raises(ValueError, match="is not inside"):
+        finish_run(tmp_path, m, [outside])
+
+
+def test_read_manifest_refuses_another_format_naming_the_file(tmp_path):
+    (tmp_path / MANIFEST).write_text(json.dumps({"format": "gsc_harmonic.run/0", "status": "complete"}))
+    with pytest.raises(ValueError, match=rf"{tmp_path / MANIFEST}: not a {FORMAT} run manifest .*run/0"):
+        read_manifest(tmp_path)
+
+
+def test_begin_run_keeps_started_only_for_the_same_run(tmp_path):
+    old = dict(_complete_run(tmp_path, "mission", {"a": 1}), started="2000-01-01T00:00:00+00:00")
+    (tmp_path / MANIFEST).write_text(json.dumps(old))
+    m = begin_run(tmp_path, "mission", {"a": 1}, resume=True)  # resuming a complete mission keeps its start
+    assert m["started"] == "2000-01-01T00:00:00+00:00" and "resumed" in m and m["status"] == "incomplete"
+    (tmp_path / MANIFEST).write_text(json.dumps(old))
+    m = begin_run(tmp_path, "mission", {"a": 1})  # a new run over a complete one starts now
+    assert m["started"] != old["started"] and "resumed" not in m
+    (tmp_path / MANIFEST).write_text(json.dumps(old))
+    m = begin_run(tmp_path, "mission", {"a": 2}, resume=True)  # another identity: not the same run
+    assert m["started"] != old["started"] and "resumed" not in m
+
+
+def test_identity_differences_names_keys_present_on_one_side_only():
+    old = {"scan": {"alpha_deg": 85.0, "beta_deg": 5.0}}
+    new = {"scan": {"alpha_deg": 85.0}, "inputs": {"beam.main": "sha256:ab"}, "threads": 2}
+    # keys of the new identity first, then those only in the old one
+    assert identity_differences(old, new) == [("inputs.beam.main", "(absent)", "sha256:ab"),
+                                              ("threads", "(absent)", 2), ("scan.beta_deg", 5.0, "(absent)")]
+    diffs = [(f"k{i}", i, i + 1) for i in range(5)]
+    assert describe_differences(diffs, limit=4) == "k0: 0 -> 1, k1: 1 -> 2, k2: 2 -> 3, k3: 3 -> 4, and 1 more"
+    assert describe_differences(diffs[:4], limit=4) == "k0: 0 -> 1, k1: 1 -> 2, k2: 2 -> 3, k3: 3 -> 4"
+
+
+def test_temporary_names_are_hidden_and_numbered():
+    # atomic_path's names: ".<name>.tmp-<pid>[suffix]"
+    assert is_temporary(".maps.fits.tmp-123") and is_temporary(".maps.fits.tmp-123.fits.gz")
+    assert not is_temporary("maps.fits.tmp-123") and not is_temporary(".maps.fits.tmp-") and not is_temporary("a.txt")
+
+
+# ------------------------------------------------------------------ mutation audit: the run directory
+def test_overwrite_refusal_names_four_then_counts_the_rest(tmp_path):
+    for name in ("a", "b", "c", "d", "e"):
+        (tmp_path / name).write_text("mine")
+    with pytest.raises(FileExistsError, match=r"\(a, b, c, d and 1 more\)"):
+        prepare_run_dir(tmp_path, kind="paper", identity={}, overwrite=True)
+    (tmp_path / "e").unlink()
+    with pytest.raises(FileExistsError, match=r"\(a, b, c, d\); refusing"):
+        prepare_run_dir(tmp_path, kind="paper", identity={}, overwrite=True)
+
+
+def test_overwrite_accepts_the_files_its_manifest_lists(tmp_path):
+    # a previous run's own listed files (any name) are not foreign; an unlisted one is
+    _complete_run(tmp_path, names=("extra.dat", "sub/part.bin", "tod.h5"))
+    assert foreign_entries(tmp_path, read_manifest(tmp_path)) == []
+    (tmp_path / "sub" / "mine.txt").write_text("mine")
+    (tmp_path / "other.dat").write_text("mine")
+    assert foreign_entries(tmp_path, read_manifest(tmp_path)) == ["other.dat", "sub/mine.txt"]
+
+
+def test_overwrite_marks_the_directory_incomplete_before_removing_anything(tmp_path, monkeypatch):
+    # docs/file_formats.md: the new run.json (incomplete) is written, then the old entries are removed; a
+    # removal that fails half-way must not leave the old "complete" manifest over a half-removed run
+    _complete_run(tmp_path, names=("tod.h5", "figures/a.png"))
+
+    def fails(path, *args, **kwargs):
+        raise OSError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(run_dir_module.shutil, "rmtree", fails)
+    with pytest.raises(OSError, match="Permission denied"):
+        prepare_run_dir(tmp_path, kind="paper", identity={"a": 2}, overwrite=True)
+    m = read_manifest(tmp_path)
+    assert m["status"] == "incomplete" and m["identity"] == {"a": 2} and "files" not in m
+
+
+def test_resume_removes_only_stray_temporary_files(tmp_path):
+    old = _complete_run(tmp_path, "mission", {"a": 1}, names=("mission.h5",))
+    (tmp_path / ".maps.fits.tmp-4242").write_text("left by a killed process")
+    (tmp_path / "notes.tmp-1").write_text("not ours")
+    prepare_run_dir(tmp_path, kind="mission", identity={"a": 1}, resume=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mission.h5", "notes.tmp-1", MANIFEST]
+    m = read_manifest(tmp_path)  # incomplete again; a resumed mission keeps its started and adds resumed
+    assert m["status"] == "incomplete" and m["started"] == old["started"] and m["resumed"] >= old["finished"]
+
+
+def test_resume_is_for_missions_only(tmp_path):
+    with pytest.raises(ValueError, match="resume applies to missions only, not to a paper run"):
+        prepare_run_dir(tmp_path / "x", kind="paper", identity={}, resume=True)
+    assert not (tmp_path / "x").exists()
+    _complete_run(tmp_path, "compare", {"a": 1})
+    with pytest.raises(ResumeRefusedError, match="not a mission run directory.*compare run's"):
+        prepare_run_dir(tmp_path, kind="mission", identity={"a": 1}, resume=True)
+
+
+def test_abandon_run_dir_removes_only_an_incomplete_lone_manifest(tmp_path):
+    d = tmp_path / "new"
+    prepare_run_dir(d, kind="paper", identity={})
+    assert abandon_run_dir(d, existed=False) and not d.exists()  # the run created it: gone
+    prepare_run_dir(d, kind="paper", identity={})
+    assert abandon_run_dir(d, existed=True) and d.is_dir() and not any(d.iterdir())  # it existed: kept, empty
+    # a complete manifest alone (a finished run with no product files) is a finished run: kept
+    finish_run(d, begin_run(d, "compare", {}), [])
+    assert not abandon_run_dir(d, existed=False) and read_manifest(d)["status"] == "complete"
+    with pytest.raises(OutputDirInUseError):
+        prepare_run_dir(d, kind="compare", identity={})
+
+
+def test_file_sha256_refuses_a_fifo_without_opening_it(tmp_path):
+    # a FIFO (or device) given as an input would block open() forever, or never end: refused from its stat
+    fifo = tmp_path / "main.grd"
+    os.mkfifo(fifo)
+    result = {}
+
+    def hash_it():
+        try:
+            result["value"] = file_sha256(fifo)
+        except OSError as exc:
+            result["error"] = exc
+
+    t = threading.Thread(target=hash_it, daemon=True)
+    t.start()
+    t.join(5.0)
+    if t.is_alive():  # blocked in open(): release it with a writer, then fail
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        t.join(5.0)
+        pytest.fail("file_sha256 opened the FIFO")
+    assert result["error"].errno == errno.EINVAL and "is not a regular file" in str(result["error"])
+    assert str(fifo) in str(result["error"])
