@@ -23,7 +23,8 @@ from gsc_harmonic.config.scan_section import PLANCK_DETECTORS
 from gsc_harmonic.io.maps_fits import read_iqu_maps_fits
 from gsc_harmonic.maps.pol_binning import bin_pol_streams, coadd_iqu
 from gsc_harmonic.pipeline.mission.binning import bin_chunk
-from gsc_harmonic.pipeline.mission.commit import commit_chunk
+from gsc_harmonic.pipeline.mission import commit as commit_module
+from gsc_harmonic.pipeline.mission.commit import commit_chunk, complete_file
 from gsc_harmonic.pipeline.mission.compute import Chunk, ChunkComputer
 from gsc_harmonic.pipeline.mission.interpolate import interpolate_chunk
 from gsc_harmonic.pipeline.mission.layout import check_resumable, create_mission_file, read_state
@@ -634,3 +635,125 @@ def test_pointing_buffers_hold_the_longest_chunk_even_when_it_is_not_the_first()
         assert ptg.shape == (plan.n_det * (k1 - k0), 3)
         for i, d in enumerate(scan.detectors):
             np.testing.assert_array_equal(ptg[i * (k1 - k0):(i + 1) * (k1 - k0)], scan.pointing(k0, k1, d))
+
+
+class Boom(Exception):
+    pass
+
+
+def _boom(*args, **kwargs):
+    raise Boom
+
+
+def _opened_with_chunk0(engine, path, **plan_kw):
+    plan = _plan(**plan_kw)
+    opts = MissionConfig(chunk_periods=2, write_tod=True, write_pointing=True, **plan_kw)
+    f = h5py.File(path, "w")
+    create_mission_file(f, plan, SCAN, engine, opts, identity="x")
+    chunk = ChunkComputer(ChunkPointing(SCAN, plan), engine, plan, opts).chunk(0, *ChunkPointing(SCAN, plan)(0))
+    write_chunk(f, plan, 0, chunk, [r.name for r in engine.regions], opts)
+    return f, plan, chunk
+
+
+# ------------------------------------------------------------------ mutation audit: the commit protocol
+def test_a_failed_state_write_leaves_chunks_done_unchanged(engine, tmp_path, monkeypatch):
+    # docs/file_formats.md, commit protocol: the state slot first, chunks_done = c + 1 only after it
+    f, plan, chunk = _opened_with_chunk0(engine, tmp_path / "m.h5")
+    with f:
+        state = read_state(f)
+        monkeypatch.setattr(commit_module, "write_state", _boom)
+        with pytest.raises(Boom):
+            commit_chunk(f, state, chunk, 0)
+        assert f.attrs["chunks_done"] == 0
+
+
+def test_a_failed_map_write_leaves_the_file_incomplete(engine, tmp_path, monkeypatch):
+    # "complete" is set only once the maps are written
+    f, plan, chunk = _opened_with_chunk0(engine, tmp_path / "m.h5")
+    with f:
+        state = commit_chunk(f, read_state(f), chunk, 0)
+        monkeypatch.setattr(commit_module, "write_maps", _boom)
+        with pytest.raises(Boom):
+            complete_file(f, state, [d.name for d in plan.detectors], [r.name for r in engine.regions], NSIDE)
+        assert not f.attrs["complete"]
+
+
+# ------------------------------------------------------------------ mutation audit: the layout of mission.h5
+@pytest.mark.parametrize("reuse", [True, False], ids=["rings", "line"])
+def test_created_datasets_filters_fill_values_and_group_attributes(engine, tmp_path, reuse):
+    # docs/file_formats.md, mission.h5: "auto" deflates a time line (gzip level 1 with shuffle) and stores a
+    # ring set plain; unwritten samples read as NaN (pixel -1); the signal group holds the detector's angles
+    plan = _plan(ring_set_reuse=reuse)
+    with h5py.File(tmp_path / "m.h5", "w") as f:
+        create_mission_file(f, plan, SCAN, engine, MissionConfig(chunk_periods=2, write_tod=True,
+                                                                 write_pointing=True, ring_set_reuse=reuse),
+                            identity="x")
+        d = SCAN.detectors[1]
+        g = f[f"signal/{d.name}"]
+        assert (g.attrs["theta_b"], g.attrs["phi_b"], g.attrs["psi_pol"]) == (d.theta_b, d.phi_b, d.psi_pol)
+        assert g.attrs["units"] == "K"
+        p = f[f"pointing/{d.name}"]
+        assert p.attrs["units"] == "rad" and p.attrs["coord"] == "G"
+        assert p["pixel"].attrs["ordering"] == "RING" and p["pixel"].attrs["nside"] == NSIDE
+        for ds in (g["main"], p["theta"], p["pixel"]):
+            if reuse:
+                assert ds.compression is None and not ds.shuffle
+            else:
+                assert ds.compression == "gzip" and ds.compression_opts == 1 and ds.shuffle
+        assert np.all(np.isnan(g["far"][()])) and np.all(np.isnan(p["psi"][()]))
+        assert np.all(p["pixel"][()] == -1)
+        assert f["periods/first_sample"].shape == (plan.n_periods + 1,)
+        assert f.attrs["samples_per_spin"] == 60 and f.attrs["spins_per_period"] == 10
+
+
+def test_maps_group_attributes(engine, tmp_path):
+    _stream(engine, tmp_path / "m.h5")
+    with h5py.File(tmp_path / "m.h5", "r") as f:
+        a = f["maps"].attrs
+        assert (a["units"], a["coord"], a["nside"], a["ordering"], a["unseen"]) == ("K", "G", NSIDE, "RING", UNSEEN)
+        assert f.attrs["complete"] and f.attrs["chunks_done"] == f.attrs["n_chunks"] == 3
+
+
+def test_check_resumable_refuses_another_format_and_a_polarization_mismatch(engine, tmp_path):
+    path = tmp_path / "m.h5"
+    with h5py.File(path, "w") as f:
+        create_mission_file(f, _plan(), SCAN, engine, MissionConfig(chunk_periods=2), identity="x")
+        check_resumable(f, path, "x", polarized=False)  # the same: accepted
+        with pytest.raises(ValueError, match="holds no I, Q, U state"):
+            check_resumable(f, path, "x", polarized=True)
+        f.create_dataset("state/pol_ata", data=np.zeros((2, 6, 12)))
+        with pytest.raises(ValueError, match="holds an I, Q, U state .* not polarized"):
+            check_resumable(f, path, "x", polarized=False)
+        f.attrs["format"] = "gsc_harmonic.mission/0"
+        with pytest.raises(ValueError, match=f"is not a {FORMAT} file .*mission/0"):
+            check_resumable(f, path, "x")
+
+
+def test_read_signal_refuses_samples_beyond_the_mission(engine, tmp_path):
+    _stream(engine, tmp_path / "m.h5")
+    n = SCAN.n_samples
+    assert read_signal(tmp_path / "m.h5", SCAN.detectors[0].name, "far", n - 5, n).shape == (5,)
+    with pytest.raises(ValueError, match=f"need 0 <= k0 <= k1 <= {n}"):
+        read_signal(tmp_path / "m.h5", SCAN.detectors[0].name, "far", n - 5, n + 1)
+
+
+def test_complete_file_replaces_maps_left_by_a_run_stopped_before_complete(engine, tmp_path):
+    # a run stopped inside write_maps leaves part of maps/ with complete = False: completing again rewrites it
+    f, plan, chunk = _opened_with_chunk0(engine, tmp_path / "m.h5")
+    with f:
+        state = commit_chunk(f, read_state(f), chunk, 0)
+        f.create_dataset("maps/coadd/main", data=np.full(12 * NSIDE ** 2, 7.0))  # stale, partial
+        complete_file(f, state, [d.name for d in plan.detectors], [r.name for r in engine.regions], NSIDE)
+        maps, hits = state.maps(None)
+        np.testing.assert_array_equal(f["maps/coadd/main"][()], maps[0])
+        np.testing.assert_array_equal(f["maps/coadd/hits"][()], hits)
+        assert f.attrs["complete"]
+
+
+def test_samples_per_spin_is_minus_one_when_not_an_integer(engine, tmp_path):
+    # docs/file_formats.md: samples_per_spin, spins_per_period are integers, -1 where not an integer
+    scan = PlanckScan(sample_rate=1.37, spin_period=60.0, pointing_period=600.0, mission_duration=3 * 600.0)
+    opts = MissionConfig(chunk_periods=2, ring_set_reuse=False)
+    with h5py.File(tmp_path / "m.h5", "w") as f:
+        create_mission_file(f, ChunkPlan.from_scan(scan, opts, NSIDE), scan, engine, opts, identity="x")
+        assert f.attrs["samples_per_spin"] == -1 and f.attrs["spins_per_period"] == 10
