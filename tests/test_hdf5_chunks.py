@@ -121,3 +121,29 @@ def test_other_kinds_keep_hdf5s_conversion(tmp_path, pool):
         hdf5[:] = data
         np.testing.assert_array_equal(ours[()], hdf5[()])
         assert ours[0] != np.int64(2 ** 40).astype(np.int32)  # HDF5 did not wrap
+
+
+@pytest.mark.parametrize("shuffle, level", [(True, 1), (False, 1), (True, 9)])
+def test_direct_chunks_are_the_bytes_hdf5_writes(tmp_path, shuffle, level):
+    # the module's claim: "the file is the one HDF5 would have written": a whole chunk stored directly holds
+    # the same bytes as the chunk HDF5's own filter pipeline stores (zlib at the dataset's level, same zlib)
+    data = np.cumsum(np.random.default_rng(3).normal(size=400)).astype(np.float32)
+    filters = dict(compression="gzip", compression_opts=level, shuffle=shuffle)
+    with ThreadPoolExecutor(2) as pool, h5py.File(tmp_path / "a.h5", "w") as f:
+        ours = f.create_dataset("ours", shape=(400,), dtype=np.float32, chunks=(100,), **filters)
+        hdf5 = f.create_dataset("hdf5", shape=(400,), dtype=np.float32, chunks=(100,), **filters)
+        write_1d(ours, 0, data, pool)
+        hdf5[:] = data
+        for s in (0, 100, 200, 300):
+            assert ours.id.read_direct_chunk((s,)) == hdf5.id.read_direct_chunk((s,)), s
+
+
+def test_unaligned_writes_keep_every_sample(tmp_path):
+    # partial chunks at both ends around whole ones: every sample once, nothing else touched (fill NaN)
+    data = np.random.default_rng(4).normal(size=1000)
+    with h5py.File(tmp_path / "c.h5", "w") as f:
+        ds = f.create_dataset("x", shape=(1000,), dtype=np.float64, chunks=(100,), fillvalue=np.nan)
+        write_1d(ds, 150, data[150:733])
+        back = ds[()]
+    np.testing.assert_array_equal(back[150:733], data[150:733])
+    assert np.all(np.isnan(back[:150])) and np.all(np.isnan(back[733:]))
