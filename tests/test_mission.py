@@ -1,4 +1,5 @@
 """Mission streaming: chunked HDF5 + running maps, ring-set reuse, resume after an interruption; each stage alone."""
+import json
 import os
 import signal
 import time
@@ -27,7 +28,7 @@ from gsc_harmonic.pipeline.mission import commit as commit_module
 from gsc_harmonic.pipeline.mission.commit import commit_chunk, complete_file
 from gsc_harmonic.pipeline.mission.compute import Chunk, ChunkComputer
 from gsc_harmonic.pipeline.mission.interpolate import interpolate_chunk
-from gsc_harmonic.pipeline.mission.layout import check_resumable, create_mission_file, read_state
+from gsc_harmonic.pipeline.mission.layout import check_resumable, create_mission_file, default_identity, read_state
 from gsc_harmonic.pipeline.mission.mpi import chunks_of_rank, receive_chunk, send_chunks, wait_for_start
 from gsc_harmonic.pipeline.mission.pointing import ChunkPointing
 from gsc_harmonic.pipeline.mission.writer import write_chunk
@@ -757,3 +758,14 @@ def test_samples_per_spin_is_minus_one_when_not_an_integer(engine, tmp_path):
     with h5py.File(tmp_path / "m.h5", "w") as f:
         create_mission_file(f, ChunkPlan.from_scan(scan, opts, NSIDE), scan, engine, opts, identity="x")
         assert f.attrs["samples_per_spin"] == -1 and f.attrs["spins_per_period"] == 10
+
+
+def test_default_identity_and_caller_attributes(engine, tmp_path):
+    # the identity without a configuration holds the nside (another nside: another file); the caller's
+    # root attributes (the config text, an identity) override the defaults ("config" = "")
+    opts = MissionConfig(chunk_periods=2)
+    eight, sixteen = default_identity(SCAN, engine, opts, 8), default_identity(SCAN, engine, opts, 16)
+    assert json.loads(eight)["nside"] == 8 and json.loads(sixteen)["nside"] == 16
+    with h5py.File(tmp_path / "m.h5", "w") as f:
+        create_mission_file(f, _plan(), SCAN, engine, opts, identity="x", attrs={"config": "a = 1\n"})
+        assert f.attrs["config"] == "a = 1\n" and f.attrs["identity"] == "x"
