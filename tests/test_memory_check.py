@@ -161,3 +161,111 @@ def test_pointing_stage_matches_a_measured_peak():
     measured = json.loads(proc.stdout.strip().splitlines()[-1])
     predicted = sum(run_memory(_cfg(*sets)).parts["pointing"].values())
     assert 0.85 <= predicted / measured <= 1.15, (predicted, measured)
+
+
+def _plan_cube_bytes(lmax, kmax, eps, npoints, nthreads, item):
+    """ducc0's own cube size (ConvolverPlan, nothing allocated): Npsi x Ntheta x Nphi values of ``item`` bytes."""
+    import ducc0
+
+    cls = ducc0.totalconvolve.ConvolverPlan if item == 8 else ducc0.totalconvolve.ConvolverPlan_f
+    p = cls(lmax=lmax, kmax=kmax, npoints=npoints, epsilon=eps, nthreads=nthreads)
+    return p.Npsi() * p.Ntheta() * p.Nphi() * item
+
+
+@pytest.mark.parametrize("source, ncomp", [("galaxy30", 1), ("cmb_pol", 3)])
+def test_interpolators_and_alm_are_every_regions_by_hand(source, ncomp):
+    # The engine keeps every region's interpolator alive: the cubes add up (ducc0's plan at the run's
+    # npoints = samples x detectors), and each region holds its sky a_lm ((L+1)(L+2)/2) and b_lk
+    # ((K+1)(2L+2-K)/2), complex128 (16 B) plus a complex copy in the cube's precision (16 B for
+    # float64): 32 B per coefficient, times T, E, B for a polarized region of a polarized sky (the
+    # reference regions are polarized).  Exact integers.
+    cfg = _cfg("scan.n_spin=40", "scan.n_samples=50", "output.figures=false", f'sky.source="{source}"',
+               "sky.nside=32")
+    est = run_memory(cfg)
+    eng = est.parts["interpolation"]
+    npoints = 40 * 50 * len(cfg.scan.detectors())
+    cubes = alms = 0
+    for e in cfg.region_engines():
+        cubes += _plan_cube_bytes(e.lmax, e.kmax, cfg.engine.epsilon, npoints, cfg.engine.nthreads, 8)
+        n = (e.lmax + 1) * (e.lmax + 2) // 2 + (e.kmax + 1) * (2 * e.lmax + 2 - e.kmax) // 2
+        alms += ncomp * n * 32
+    assert len(cfg.region_engines()) == 3 and cfg.engine.precision == "float64"
+    assert eng["interpolators"] == cubes
+    assert eng["a_lm"] == alms
+    assert eng["sky"] == 8 * ncomp * 12 * 32 ** 2  # the sky map(s), float64 per pixel and field
+
+
+def test_interpolation_scratch_is_one_engine_call():
+    # ducc0's index arrays of one interpol call, 8 B per sample, and the engine calls at most its
+    # default chunk (4e6 samples) at a time: 1e12 samples need 32 MB of scratch, not 8 TB
+    est = run_memory(_cfg(*HUGE))
+    assert est.parts["interpolation"]["interpolation scratch"] == 8 * 4_000_000
+    small = run_memory(_cfg("scan.n_spin=6", "scan.n_samples=12"))
+    assert small.parts["interpolation"]["interpolation scratch"] == 8 * 6 * 12
+    # one float32 region is enough for the float32 scratch (24 B per sample: the pointing cast, its output and
+    # the index arrays), whatever the other regions' precision
+    from gsc_harmonic.convolve.harmonic import HarmonicSettings
+
+    cfg = _cfg("scan.n_spin=6", "scan.n_samples=12")
+    mixed = [HarmonicSettings(lmax=e.lmax, kmax=e.kmax, epsilon=1e-5, precision="float32" if i == 0 else "float64")
+             for i, e in enumerate(cfg.region_engines())]
+    assert run_memory(cfg, mixed).parts["interpolation"]["interpolation scratch"] == 24 * 6 * 12
+
+
+def test_memory_check_admits_a_run_exactly_at_the_limit():
+    # the check refuses a peak above the budget, not one equal to it (limit_bytes is used as it is)
+    cfg = _cfg("scan.n_spin=6", "scan.n_samples=12")
+    need = run_memory(cfg).total
+    assert check_run_memory(cfg, limit_bytes=need).total == need
+    with pytest.raises(RunMemoryError):
+        check_run_memory(cfg, limit_bytes=need - 1)
+
+
+def test_without_interpolators_drops_the_cubes_and_alm():
+    # what no (lmax, kmax) can reduce: every stage less its interpolators and a_lm, by hand from the parts
+    est = run_memory(_cfg("scan.n_spin=40", "scan.n_samples=50", "output.figures=false"))
+    rest = {k: sum(v for c, v in p.items() if c not in ("interpolators", "a_lm")) for k, p in est.parts.items()}
+    eng = est.parts["interpolation"]
+    assert eng["interpolators"] > 0 and eng["a_lm"] > 0
+    assert est.without_interpolators() == (max(rest.values()), sum(eng.values()) - eng["interpolators"] - eng["a_lm"])
+
+
+def test_mission_chunk_holds_two_chunks_when_there_are_several():
+    # a time line (no ring sets) in chunks of one pointing period: two chunks are alive (the one being
+    # written and the next), each with its pointing buffer (theta, phi, psi, pixel: 32 B) and one float64
+    # stream per region (3 x 8 B) for every sample of every detector
+    cfg = _cfg('scan.preset="planck"', "mission.ring_set_reuse=false", "mission.chunk_periods=1")
+    scan = scan_from_config(cfg.scan)
+    m = len(scan.detectors) * round(cfg.scan.pointing_period_s * cfg.scan.sample_rate_hz)
+    est = run_memory(cfg)
+    chunk = est.parts["mission chunk"]
+    assert chunk["pointing buffers"] == 2 * 32 * m
+    assert chunk["chunk streams"] == 2 * 3 * 8 * m
+    # the running state at output.nside, three copies (old, increment, new): per pixel a float64 sum for each
+    # region and detector, a hit count per detector, and (the four radiometers have different polarization
+    # angles: I, Q, U maps) the 6 normal-equation terms and 3 sums per region
+    assert len(scan.detectors) == 4 and len({d.psi_pol for d in scan.detectors}) > 1
+    assert chunk["running maps"] == 3 * 8 * 12 * cfg.output.nside ** 2 * (4 * 3 + 4 + 6 + 3 * 3)
+
+
+def test_galaxy_sky_scratch_whole_up_to_nside_256_blocked_above():
+    # galaxy30 up to nside 256: 720 B per sky pixel (measured 701-761 at nside 64 and 256); above, the model
+    # grid (4 x the sky's pixels) in blocks of 4 Mi pixels: 72 B per sky pixel + 250 B per block pixel
+    for nside, want in ((256, 720 * 12 * 256 ** 2), (512, 72 * 12 * 512 ** 2 + 250 * 4 * 2 ** 20)):
+        est = run_memory(_cfg("scan.n_spin=6", "scan.n_samples=12", f"sky.nside={nside}"))
+        assert est.parts["sky"]["sky scratch"] == want, nside
+
+
+def test_blk_quadrature_is_the_largest_regions_node_count():
+    # the engine's b_lk quadrature of each region: rings of step <= min(0.25 deg, pi / (2 (lmax + 1))) (order 8,
+    # split at the pattern's grid breaks) times max(720, 2 kmax + 2) azimuths, 112 B per node of a gridded
+    # pattern with an intensity sky; the stage holds the largest region's (they are made one at a time)
+    cfg = _cfg("scan.n_spin=6", "scan.n_samples=12")
+    regions = memory.run_regions(cfg)
+    want = 0
+    for r, e in zip(regions, cfg.region_engines()):
+        step = min(np.radians(0.25), np.pi / (2.0 * (e.lmax + 1)))
+        q = ring_quadrature(r.theta_lo, r.theta_hi, breaks=r.breaks, max_step=step, order=8)
+        want = max(want, q.theta.size * max(720, 2 * e.kmax + 2) * 112)
+    assert max(e.lmax for e in cfg.region_engines()) > 359  # pi / (2 (lmax + 1)) < 0.25 deg for some region
+    assert run_memory(cfg).parts["pattern quadrature"]["pattern quadrature"] == want

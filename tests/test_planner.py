@@ -14,6 +14,7 @@ from gsc_harmonic.pipeline.paper_run import build_regions, build_sky
 from gsc_harmonic.planner import (
     PlanError,
     check_fits,
+    choose_region,
     cube_shape,
     format_plan,
     measure_rates,
@@ -256,3 +257,125 @@ def test_calibration_pointing_comes_from_the_scan_samplers():
                                   mission.pointing(0, 3000, mission.detectors[0]))
     with pytest.raises(ValueError, match="ordering must be 'rings' or 'mission'"):
         measure_rates(sizes=[(32, 4, 1e-3)], n_samples=100, ordering="random")
+
+
+def test_cube_shape_follows_precision_and_default_npoints():
+    # float32 has its own plan (ConvolverPlan_f: (60, 249, 496) at these settings, float64 (48, 201, 400));
+    # npoints None is ducc0's default hint 1e9 ((76, 307, 614) here): all read off ducc0 itself
+    tc = ducc0.totalconvolve
+    for precision, cls in (("float64", tc.ConvolverPlan), ("float32", tc.ConvolverPlan_f)):
+        for hint, npoints in ((10**6, 10**6), (None, 10**9)):
+            p = cls(lmax=128, kmax=16, npoints=npoints, epsilon=1e-5, nthreads=1)
+            assert cube_shape(128, 16, 1e-5, precision, hint, 1) == (p.Npsi(), p.Ntheta(), p.Nphi()), (precision, hint)
+    assert cube_shape(128, 16, 1e-5, "float32", 10**6, 1) != cube_shape(128, 16, 1e-5, "float64", 10**6, 1)
+
+
+@pytest.mark.parametrize("precision, item", [("float64", 8), ("float32", 4)])
+def test_alm_bytes_by_hand(precision, item):
+    # sky a_lm (L+1)(L+2)/2 and b_lk (K+1)(2L+2-K)/2 coefficients, each kept as complex128 (16 B) plus a
+    # complex copy in the interpolator's precision (2 x item B): exact integers
+    lmax, kmax = 100, 12
+    n = (lmax + 1) * (lmax + 2) // 2 + (kmax + 1) * (2 * lmax + 2 - kmax) // 2
+    assert predict_memory(lmax, kmax, 1e-4, precision, 10**6, 1)[1] == n * (16 + 2 * item)
+
+
+def test_predict_times_is_the_linear_model_term_by_term():
+    # One coefficient of Rates at a time (1 s per unit, measured with 2 threads), evaluated on 1 thread
+    # (times x 2) for 1000 samples at (lmax, kmax) = (64, 8), epsilon 1e-5: kernel w = ceil(log10 1e5) + 1 = 6;
+    # the features from ducc0's own plan; exact up to float rounding (1e-12).
+    from gsc_harmonic.planner import Rates
+
+    lmax, kmax, eps, n = 64, 8, 1e-5, 1000
+    p = ducc0.totalconvolve.ConvolverPlan(lmax=lmax, kmax=kmax, npoints=n, epsilon=eps, nthreads=1)
+    npsi, nth, nph = p.Npsi(), p.Ntheta(), p.Nphi()
+    ncube = npsi * nth * nph
+
+    def times(**coef):
+        base = dict(setup_s=0.0, setup_s_per_sht=0.0, setup_s_per_cube=0.0, interp_s=0.0, interp_s_per_kernel=0.0,
+                    interp_s_per_log2cube=0.0)
+        return predict_times(lmax, kmax, eps, n, npoints=n, nthreads=1, rates=Rates(**{**base, **coef}, nthreads=2))
+
+    assert times(setup_s=1.0) == pytest.approx((2.0, 0.0), rel=1e-12)
+    assert times(setup_s_per_sht=1.0) == pytest.approx((2.0 * (kmax + 1) * (lmax + 1) ** 2 * nth, 0.0), rel=1e-12)
+    assert times(setup_s_per_cube=1.0) == pytest.approx((2.0 * ncube, 0.0), rel=1e-12)
+    assert times(interp_s=1.0) == pytest.approx((0.0, 2.0 * n), rel=1e-12)
+    assert times(interp_s_per_kernel=1.0) == pytest.approx((0.0, 2.0 * n * 6 ** 3), rel=1e-12)
+    # the cache term counts only cubes above 2^20 values: this one is below (0), a (255, 64) one above
+    assert ncube < 2 ** 20 and times(interp_s_per_log2cube=1.0) == (0.0, 0.0)
+    big = ducc0.totalconvolve.ConvolverPlan(lmax=255, kmax=64, npoints=n, epsilon=eps, nthreads=1)
+    nbig = big.Npsi() * big.Ntheta() * big.Nphi()
+    r = Rates(0.0, 0.0, 0.0, 0.0, 0.0, 1.0, nthreads=1)
+    assert predict_times(255, 64, eps, n, npoints=n, nthreads=1, rates=r)[1] == pytest.approx(
+        n * np.log2(nbig / 2 ** 20), rel=1e-12)
+
+
+def _synthetic_model():
+    """An AccuracyModel of a seeded sky (|a_lm| ~ 1/(1+l)) and a beam b_lk = exp(-l/2.5 - k), lmax_ref 20, kmax_ref 5."""
+    from gsc_harmonic.planner.accuracy import AccuracyModel
+
+    lref, kref = 20, 5
+    rng = np.random.default_rng(3)
+    ls, ms = hp.Alm.getlm(lref)
+    sky = (rng.normal(size=ls.size) + 1j * rng.normal(size=ls.size)) / (1.0 + ls)
+    sky[ms == 0] = sky[ms == 0].real
+    lb, kb = hp.Alm.getlm(lref, np.arange(hp.Alm.getsize(lref, kref)))
+    return AccuracyModel(sky, {"r": np.exp(-lb / 2.5 - kb) + 0j}, 1.0, {"r": 1.0}, lref, kref)
+
+
+def test_predicted_error_is_safety_times_estimate_plus_interpolation_term():
+    # planner.accuracy: predicted = 1.5 x estimate + max(epsilon, floor), floor 1e-12 (float64), 1e-4 (float32)
+    from gsc_harmonic.planner.choice import _region_row
+    from gsc_harmonic.planner.cost import DEFAULT_RATES
+
+    m = _synthetic_model()
+    est = m.estimate("r", 10, 2)
+    assert est > 0
+    for precision, eps, term in (("float64", 1e-6, 1e-6), ("float32", 1e-6, 1e-4), ("float32", 1e-3, 1e-3)):
+        row = _region_row(m, "r", 10, 2, eps, precision, 1, 10**5, 10**5, DEFAULT_RATES)
+        assert row.predicted_error == pytest.approx(1.5 * est + term, rel=1e-12, abs=0), (precision, eps)
+        assert (row.estimate, row.rms, row.bound) == (est, m.rms("r", 10, 2), m.bound("r", 10, 2))
+
+
+def test_choose_region_is_the_cheapest_that_meets_the_target():
+    # Against a brute-force search of every (lmax <= 20, kmax <= min(lmax, 5)) on a synthetic model: the choice
+    # meets the target (1.5 x estimate + epsilon <= target), neither one-step-cheaper neighbour does, and its
+    # predicted time is the global minimum's to 1 % (the search is local: measured equal to it here, at
+    # (13, 4); at a 3e-2 target it stops 0.3 % above the global minimum, at a setting two steps away).
+    m = _synthetic_model()
+    eps, n, target = 1e-6, 10**5, 3e-3
+
+    def cost(lm, km):
+        return sum(predict_times(lm, km, eps, n, "float64", n, 1))
+
+    def meets(lm, km):
+        return 1.5 * m.estimate("r", lm, km) + eps <= target
+
+    L, K = choose_region(m, "r", target, epsilon=eps, nthreads=1, npoints=n, n_samples=n)
+    assert meets(L, K)
+    for lm, km in ((L - 1, K), (L, K - 1)):
+        if lm >= 1 and km >= 0 and cost(lm, km) < cost(L, K):
+            assert not meets(lm, km), (lm, km)
+    best = min(cost(lm, km) for lm in range(1, 21) for km in range(min(lm, 5) + 1) if meets(lm, km))
+    assert best <= cost(L, K) <= 1.01 * best, (L, K, cost(L, K), best)
+    # a target no setting up to the reference reaches: None (the floor alone exceeds it)
+    assert choose_region(m, "r", 1e-4, epsilon=1e-6, precision="float32", nthreads=1, npoints=n) is None
+
+
+def test_estimate_is_the_largest_error_of_either_sign():
+    # the error of a sample can be of either sign: the sky -> -sky flips the proxy map and leaves the
+    # estimate (its largest |value|) unchanged; a peak twice as large halves every relative error
+    from gsc_harmonic.planner.accuracy import AccuracyModel
+
+    m = _synthetic_model()
+    lref, kref = m.lmax_ref, m.kmax_ref
+    lb, kb = hp.Alm.getlm(lref, np.arange(hp.Alm.getsize(lref, kref)))
+    blm = {"r": np.exp(-lb / 2.5 - kb) + 0j}
+    neg = AccuracyModel(-m.sky_alm, blm, 1.0, {"r": 1.0}, lref, kref)
+    big = AccuracyModel(m.sky_alm, blm, 1.0, {"r": 2.0}, lref, kref)
+    for L, K in ((6, 1), (10, 2), (14, 0)):
+        pm = m.proxy_map("r", L, K)
+        assert pm.max() != pytest.approx(-pm.min(), rel=1e-3)  # an asymmetric map: the sign matters here
+        assert neg.estimate("r", L, K) == pytest.approx(m.estimate("r", L, K), rel=1e-12, abs=0)
+        assert m.estimate("r", L, K) == pytest.approx(np.max(np.abs(pm)), rel=1e-12, abs=0)  # norm = peak = 1
+        assert big.estimate("r", L, K) == pytest.approx(0.5 * m.estimate("r", L, K), rel=1e-12, abs=0)
+        assert big.rms("r", L, K) == pytest.approx(0.5 * m.rms("r", L, K), rel=1e-12, abs=0)

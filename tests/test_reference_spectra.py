@@ -218,6 +218,8 @@ def test_cmb_cl_rejects_bad_input():
 
 
 # ---------------------------------------------------------------- foregrounds
+# C_l here are 1e-15..1e-10 K^2: every pytest.approx below carries abs=0, since approx's default absolute
+# tolerance of 1e-12 would otherwise accept any such value (even 0) and the rel= given would check nothing.
 
 def _gauss_bl(fwhm_rad, ell):
     sigma = fwhm_rad / np.sqrt(8.0 * np.log(2.0))
@@ -229,10 +231,10 @@ def test_free_free_amplitude_by_hand():
     ell = np.arange(2, 4001)
     s = np.sum((2 * ell + 1) / (4 * np.pi) * (ell / 10.0) ** -3 * _gauss_bl(np.radians(7.0), ell) ** 2)
     a = (5.3e-6) ** 2 / s
-    assert fg.FREE_FREE.amplitude_k2 == pytest.approx(a, rel=1e-6)
+    assert fg.FREE_FREE.amplitude_k2 == pytest.approx(a, rel=1e-6, abs=0)
     # C_20 at 30 GHz: A (20/10)^-3 (30/53)^(2 * -2.15)
-    assert fg.FREE_FREE.cl(20, 30.0) == pytest.approx(a * 2.0**-3 * (30 / 53) ** -4.3, rel=1e-6)
-    assert fg.FREE_FREE.rms(7 * 60.0) == pytest.approx(5.3e-6, rel=1e-9)
+    assert fg.FREE_FREE.cl(20, 30.0) == pytest.approx(a * 2.0**-3 * (30 / 53) ** -4.3, rel=1e-6, abs=0)
+    assert fg.FREE_FREE.rms(7 * 60.0) == pytest.approx(5.3e-6, rel=1e-9, abs=0)
 
 
 def test_synchrotron_scaling_by_hand():
@@ -240,6 +242,8 @@ def test_synchrotron_scaling_by_hand():
     assert s.cl(5, 30.0) / s.cl(50, 30.0) == pytest.approx(10.0**3, rel=1e-12)
     assert s.cl(10, 60.0) / s.cl(10, 30.0) == pytest.approx(2.0**-6, rel=1e-12)  # (nu^-3)^2
     assert s.cl(0, 30.0) == 0.0
+    # the dipole is kept (only the monopole is excluded): C_1 = A (1/10)^-3 (30/31.5)^-6
+    assert s.cl(1, 30.0) == pytest.approx(s.amplitude_k2 * 1e3 * (30 / 31.5) ** -6, rel=1e-12, abs=0)
 
 
 def test_dust_modified_blackbody_by_hand():
@@ -252,7 +256,7 @@ def test_dust_modified_blackbody_by_hand():
     assert fg.THERMAL_DUST.sed(30.0) == pytest.approx(ratio, rel=1e-10)
     assert 0.13 < ratio < 0.14
     d = fg.THERMAL_DUST
-    assert d.cl(100, 30.0) == pytest.approx(d.amplitude_k2 * 10.0**-3 * ratio**2, rel=1e-10)
+    assert d.cl(100, 30.0) == pytest.approx(d.amplitude_k2 * 10.0**-3 * ratio**2, rel=1e-10, abs=0)
 
 
 def test_foreground_validation():
@@ -277,7 +281,7 @@ def test_poisson_numeric_matches_closed_form(gamma, s_cut):
     k = 15.0
     num = fg.poisson_cl(lambda s: k * s**-gamma, s_cut, s_min_jy=1e-7)
     closed = fg.poisson_cl_power_law(k, gamma, s_cut, s_min_jy=1e-7)
-    assert num == pytest.approx(closed, rel=1e-8)
+    assert num == pytest.approx(closed, rel=1e-8, abs=0)
 
 
 def test_poisson_broken_power_law_numeric():
@@ -290,16 +294,21 @@ def test_poisson_broken_power_law_numeric():
     num = fg.poisson_cl(dnds, 1.0, s_min_jy=1e-9)
     hi = fg.poisson_cl_power_law(k, 2.5, 1.0, s_min_jy=s_b)
     lo = fg.poisson_cl_power_law(k * s_b**-2.5 * s_b**1.8, 1.8, s_b, s_min_jy=1e-9)
-    assert num == pytest.approx(hi + lo, rel=1e-6)
+    assert num == pytest.approx(hi + lo, rel=1e-6, abs=0)
 
 
 def test_radio_counts_values():
     c = fg.RADIO_COUNTS_30GHZ
     d = fg.db_dt_rj(30.0)
-    assert c.cl(1.0) == pytest.approx(2 * 15.0 * 1.0**0.5 / d**2, rel=1e-12)
-    assert c.cl(1.0) == pytest.approx(3.92e-14, rel=2e-3)
-    assert c.cl(0.1) == pytest.approx(1.24e-14, rel=2e-3)
-    assert c.cl(1.0, units="K_CMB") == pytest.approx(c.cl(1.0) / units.rj_over_cmb(30.0) ** 2, rel=1e-12)
+    assert c.cl(1.0) == pytest.approx(2 * 15.0 * 1.0**0.5 / d**2, rel=1e-12, abs=0)
+    assert c.cl(1.0) == pytest.approx(3.92e-14, rel=2e-3, abs=0)
+    assert c.cl(0.1) == pytest.approx(1.24e-14, rel=2e-3, abs=0)
+    assert c.cl(1.0, units="K_CMB") == pytest.approx(c.cl(1.0) / units.rj_over_cmb(30.0) ** 2, rel=1e-12, abs=0)
+    # the counts themselves: dN/dS = k S^-gamma (S^2.5 dN/dS = 15 Jy^1.5 / sr), and their numerical integral is
+    # the closed form 2 k (sqrt(S_cut) - sqrt(S_min)) / (dB/dT)^2 (quadrature to 1e-10)
+    assert c.dnds(0.25) == pytest.approx(15.0 * 0.25 ** -2.5, rel=1e-14, abs=0)  # 480 per Jy per sr
+    assert fg.poisson_cl(c.dnds, 1.0, s_min_jy=1e-8) == pytest.approx(
+        2 * 15.0 * (1.0 - 1e-4) / d**2, rel=1e-8, abs=0)
 
 
 # ------------------------------------------------------------------- helpers
