@@ -257,17 +257,18 @@ def test_galaxy_sky_scratch_whole_up_to_nside_256_blocked_above():
 
 
 @pytest.mark.parametrize("pattern, per_node", [("reference", 112), ("gaussian", 64)])
-def test_blk_quadrature_is_the_largest_regions_node_count(pattern, per_node):
-    # the engine's b_lk quadrature of each region: rings of step <= min(0.25 deg, pi / (2 (lmax + 1))) (order 8,
+def test_blk_quadrature_is_each_regions_node_count(pattern, per_node):
+    # the engine's b_lk quadrature of a region: rings of step <= min(0.25 deg, pi / (2 (lmax + 1))) (order 8,
     # split at the pattern's grid breaks) times max(720, 2 kmax + 2) azimuths, 112 B per node of a gridded
-    # pattern (the reference files) with an intensity sky, 64 B per node of an analytic one (gaussian); the
-    # stage holds the largest region's (they are made one at a time)
+    # pattern (the reference files) with an intensity sky, 64 B per node of an analytic one (gaussian);
+    # each region alone (the stage holds the largest region's)
+    from gsc_harmonic.convolve.harmonic import HarmonicSettings
+
     cfg = _cfg("scan.n_spin=6", "scan.n_samples=12", f'beam.pattern="{pattern}"')
-    regions = memory.run_regions(cfg)
-    want = 0
-    for r, e in zip(regions, cfg.region_engines()):
+    for r, e in zip(memory.run_regions(cfg), cfg.region_engines()):
         step = min(np.radians(0.25), np.pi / (2.0 * (e.lmax + 1)))
         q = ring_quadrature(r.theta_lo, r.theta_hi, breaks=r.breaks, max_step=step, order=8)
-        want = max(want, q.theta.size * max(720, 2 * e.kmax + 2) * per_node)
+        want = q.theta.size * max(720, 2 * e.kmax + 2) * per_node
+        st = [HarmonicSettings(lmax=e.lmax, kmax=e.kmax, epsilon=1e-5)]
+        assert run_memory(cfg, st, regions=[r]).parts["pattern quadrature"]["pattern quadrature"] == want, r.name
     assert max(e.lmax for e in cfg.region_engines()) > 359  # pi / (2 (lmax + 1)) < 0.25 deg for some region
-    assert run_memory(cfg).parts["pattern quadrature"]["pattern quadrature"] == want
