@@ -379,3 +379,26 @@ def test_estimate_is_the_largest_error_of_either_sign():
         assert m.estimate("r", L, K) == pytest.approx(np.max(np.abs(pm)), rel=1e-12, abs=0)  # norm = peak = 1
         assert big.estimate("r", L, K) == pytest.approx(0.5 * m.estimate("r", L, K), rel=1e-12, abs=0)
         assert big.rms("r", L, K) == pytest.approx(0.5 * m.rms("r", L, K), rel=1e-12, abs=0)
+
+
+def test_memory_problem_admits_rows_exactly_at_the_limit():
+    # the interpolators may use the whole limit: 100 + 50 B fit in 150 B, not in 149 B (naming both regions)
+    from types import SimpleNamespace
+
+    from gsc_harmonic.planner.choice import _memory_problem
+
+    rows = [SimpleNamespace(region=n, memory_bytes=b, cube_bytes=b, alm_bytes=0, lmax=8, kmax=2)
+            for n, b in (("a", 100), ("b", 50))]
+    assert _memory_problem(rows, 150, False, "float64") is None
+    msg = _memory_problem(rows, 149, False, "float64")
+    assert msg is not None and msg.startswith("regions a, b together need")
+
+
+def test_paper_plan_counts_every_detectors_samples():
+    # a paper-scan plan interpolates n_spin x n_samples pointings for each detector (one beam centre each)
+    from gsc_harmonic.config import apply_overrides
+    from gsc_harmonic.planner.choice import _scan_samples
+
+    cfg = apply_overrides(SMALL, ["scan.n_spin=40", "scan.n_samples=50", 'scan.detector_names=["a","b"]',
+                                  "scan.detector_psi_pol_deg=[0.0,45.0]"])
+    assert _scan_samples(cfg, 100)[0] == 40 * 50 * 2
