@@ -82,7 +82,10 @@ def test_unobserved_pixels_and_bad_inputs(rng):
     m[2, 5] = hp.UNSEEN
     assert not observed_iqu(m)[5] and observed_iqu(m).sum() == m.shape[1] - 1
     p = polarized_intensity(m)
-    assert p[5] == hp.UNSEEN and np.allclose(p[:5], np.hypot(m[1, :5], m[2, :5]))
+    assert p[5] == hp.UNSEEN
+    # P = sqrt(Q^2 + U^2) where observed: numpy's hypot to its rounding (np.allclose's default atol of 1e-8
+    # would not see a wrong P on maps this small)
+    np.testing.assert_allclose(p[:5], np.hypot(m[1, :5], m[2, :5]), rtol=1e-15, atol=0)
     with pytest.raises(ValueError, match="unobserved"):
         pol_angular_spectra(m, mask=None)
     with pytest.raises(ValueError, match=r"\(3, npix\)"):

@@ -164,7 +164,8 @@ def test_cmb_realisation_spectra_within_cosmic_variance():
         assert chi < 4.0, (name, chi)  # 20 bands x 6 spectra: 4 sigma
     # deterministic from the seed, and another seed differs
     np.testing.assert_array_equal(cmb.cmb_sky_tqu(lmax, seed=11, r=0.1).alm_teb(lmax), sky.alm_teb(lmax))
-    assert not np.allclose(cmb.cmb_sky_tqu(lmax, seed=12).alm_teb(lmax), sky.alm_teb(lmax))
+    other = cmb.cmb_sky_tqu(lmax, seed=12).alm_teb(lmax)  # another realisation: differs at the size of the a_lm
+    assert np.max(np.abs(other - sky.alm_teb(lmax))) > 0.1 * np.max(np.abs(sky.alm_teb(lmax)))
     assert cmb.cmb_sky_tqu(nside=8).lmax_native == 23 and cmb.cmb_sky_tqu(nside=1024).lmax_native == 2000
     with pytest.raises(ValueError, match="lmax or nside"):
         cmb.cmb_sky_tqu()

@@ -272,7 +272,7 @@ def test_bandlimited_sky_reproducible_and_spectrum():
     b = bandlimited_sky(16, np.random.default_rng(5)).alm(16)
     c = bandlimited_sky(16, np.random.default_rng(6)).alm(16)
     np.testing.assert_array_equal(a, b)
-    assert not np.allclose(a, c)
+    assert np.max(np.abs(a - c)) > 0.1 * np.max(np.abs(a))  # another seed: differs at the size of the a_lm
     ell, _ = hp.Alm.getlm(16)
     only_low = bandlimited_sky(16, np.random.default_rng(5), spectrum=lambda l: (l <= 4).astype(float)).alm(16)
     assert np.all(only_low[ell > 4] == 0.0) and np.any(only_low[ell <= 4] != 0.0)
