@@ -9,7 +9,7 @@ import pytest
 from astropy.io import fits
 
 from gsc_harmonic.sky.base import Sky, resize_alm
-from gsc_harmonic.sky.fits import read_fits_sky, unit_to_kelvin
+from gsc_harmonic.sky.fits import check_fits_sky_file, read_fits_sky, unit_to_kelvin
 from gsc_harmonic.sky.galaxy import PAPER_STATISTICS, galaxy30, galaxy_statistics
 from gsc_harmonic.sky.random import alm_rms, bandlimited_sky, gaussian_teb_alm
 from gsc_harmonic.sky.schematic import profile, slab_ecliptic, slab_galactic, spot_ngp
@@ -173,6 +173,21 @@ def test_fits_round_trip_rotated(tmp_path, galactic_original, frame, header_valu
     np.testing.assert_allclose(sky3.map(NSIDE_RT), map_g, rtol=0, atol=1e-3 * 1e-3)
 
 
+def test_fits_rotation_band_limit_argument(tmp_path, galactic_original):
+    # lmax given: the rotated (a_lm-defined) sky is band-limited there, not at the default 2 nside
+    alm_g, map_g = galactic_original
+    path = tmp_path / "ecl.fits"
+    alm_e = hp.Rotator(coord=["G", "E"]).rotate_alm(alm_g, lmax=LMAX_RT)
+    hp.write_map(str(path), hp.alm2map(alm_e, NSIDE_RT, lmax=LMAX_RT, pixwin=False), dtype=np.float64,
+                 column_units="K", coord="E")
+    sky = read_fits_sky(path, lmax=LMAX_RT)
+    assert sky.nside_native is None and sky.lmax_native == LMAX_RT
+    # the content (band-limited at 40) survives: same 1e-8-of-rms bound as the default band limit
+    np.testing.assert_allclose(sky.alm(LMAX_RT), alm_g, rtol=0, atol=1e-8 * 1e-3)
+    with pytest.raises(ValueError, match=r"ecl\.fits.*lmax must be >= 0"):
+        read_fits_sky(path, lmax=-1)
+
+
 def test_fits_galactic_is_read_as_is(tmp_path, galactic_original):
     _, map_g = galactic_original
     path = tmp_path / "sky_g.fits"
@@ -252,6 +267,63 @@ def test_fits_unknown_and_missing_unit(tmp_path, caplog):
         sky = read_fits_sky(none)
     assert np.all(sky.map(4) == 3.0)
     assert any("assuming K" in rec.getMessage() for rec in caplog.records)
+
+
+
+@pytest.mark.parametrize("unit, factor", [
+    ("K", 1.0), ("k_rj", 1.0), ("KRJ", 1.0), ("mk", 1e-3), ("MK_RJ", 1e-3), ("mKRJ", 1e-3),
+    ("UK", 1e-6), ("uK_RJ", 1e-6), ("ukrj", 1e-6), ("MUK", 1e-6), ("muK_RJ", 1e-6), ("mukrj", 1e-6),
+    ("\u00b5K", 1e-6), ("\u00b5K_RJ", 1e-6), ("\u03bcK", 1e-6), ("\u03bcK_RJ", 1e-6), (" u K ", 1e-6)])
+def test_unit_to_kelvin_every_accepted_spelling(unit, factor):
+    # the module docstring's list: K, mK, uK/muK, optionally _RJ, any case, blanks ignored; RJ factors 1, 1e-3, 1e-6
+    assert unit_to_kelvin(unit) == factor
+
+
+def _partial_fits(path, values, units, pixels):
+    """A partial-sky table (PIXEL column first, INDXSCHM = EXPLICIT) as healpy writes it, nside 8."""
+    full = np.full((len(values), hp.nside2npix(8)), hp.UNSEEN)
+    full[:, pixels] = values
+    hp.write_map(str(path), full if len(values) > 1 else full[0], coord="G", column_units=units,
+                 dtype=np.float64, partial=True)
+    return path
+
+
+def test_fits_partial_sky_units_are_those_of_the_map_columns(tmp_path):
+    # healpy's partial table: column 1 is PIXEL (no unit), the map's unit is TUNIT2, not TUNIT1
+    pixels = np.arange(300, 310)  # indices > 127: healpy cannot write an int8 PIXEL column
+    vals = np.arange(1.0, 11.0)
+    path = _partial_fits(tmp_path / "part.fits", [vals], "mK", pixels)
+    assert fits.getheader(path, 1)["TUNIT2"] == "mK" and "TUNIT1" not in fits.getheader(path, 1)
+    # the pixel-index column is not a map field
+    assert [(f.name, f.n_values, f.full_sky) for f in check_fits_sky_file(path)] == [("T", 10, False)]
+    with pytest.raises(ValueError, match=r"part\.fits.*field 1: the table has 1 map field"):
+        read_fits_sky(path, field=1, fill="zero")
+    assert not read_fits_sky(path, pol="auto", fill="zero").polarized
+    got = read_fits_sky(path, fill="zero").map(8)
+    expected = np.zeros(hp.nside2npix(8))
+    expected[pixels] = vals * 1e-3  # mK -> K; the pixels the table lacks are filled with 0 K
+    np.testing.assert_allclose(got, expected, rtol=1e-15, atol=0)
+    # T, Q, U: each field's own unit (TUNIT2..4)
+    tqu = np.arange(1.0, 31.0).reshape(3, 10)
+    path3 = _partial_fits(tmp_path / "part3.fits", tqu, ["mK", "uK", "K"], pixels)
+    got3 = read_fits_sky(path3, pol=True, fill="zero").maps_tqu(8)[:, pixels]
+    np.testing.assert_allclose(got3, tqu * np.array([[1e-3], [1e-6], [1.0]]), rtol=1e-15, atol=0)
+
+
+def test_fits_header_frame_wins_over_default_coord(tmp_path, caplog):
+    # COORDSYS = G in the header and a configuration default of E: the header wins, the map is read as is
+    m = np.arange(hp.nside2npix(4), dtype=np.float64)
+    path = tmp_path / "g.fits"
+    hp.write_map(str(path), m, dtype=np.float64, coord="G", column_units="K")
+    with caplog.at_level(logging.INFO, logger="gsc_harmonic.sky.fits"):
+        sky = read_fits_sky(path, default_coord="E")
+    assert sky.nside_native == 4
+    np.testing.assert_array_equal(sky.map(4), m)  # untouched pixels: no rotation
+    assert any("default frame 'E' ignored" in rec.getMessage() for rec in caplog.records)
+    # without COORDSYS the default applies: an ecliptic map is rotated (a_lm-defined)
+    bare = tmp_path / "bare.fits"
+    hp.write_map(str(bare), m, dtype=np.float64, column_units="K")
+    assert read_fits_sky(bare, default_coord="E").nside_native is None
 
 
 # ---------------------------------------------------------------- random --

@@ -287,10 +287,17 @@ def _frame_of(header: dict, coord: str | None, default_coord: str | None, source
 
 
 def _unit_scale(header: dict, field: int, source: str) -> tuple[object, float]:
-    """The column's TUNIT and its factor to K (1 with a warning when the header has none)."""
-    unit = header.get(f"TUNIT{field + 1}")
+    """The column's TUNIT and its factor to K (1 with a warning when the header has none).
+
+    ``field`` counts map fields: in a partial sky (``INDXSCHM = EXPLICIT``) column 1 is the
+    pixel index, so map field ``field`` is column ``field + 2``.
+    """
+    partial = (str(header.get("OBJECT", "")).strip().upper() == "PARTIAL"
+               or str(header.get("INDXSCHM", "")).strip().upper() == "EXPLICIT")
+    column = field + (2 if partial else 1)
+    unit = header.get(f"TUNIT{column}")
     if unit is None or str(unit).strip() == "":
-        log.warning("%s: no TUNIT%d in the header; assuming K (RJ)", source, field + 1)
+        log.warning("%s: no TUNIT%d in the header; assuming K (RJ)", source, column)
         return unit, 1.0
     try:
         return unit, unit_to_kelvin(str(unit))
