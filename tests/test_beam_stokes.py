@@ -377,3 +377,57 @@ def test_piecewise_pattern_forwards_stokes():
     np.testing.assert_array_equal(s[:, :2], a.stokes(th[:2], ph[:2]))
     np.testing.assert_array_equal(s[:, 2:], b.stokes(th[2:], ph[2:]))
     assert np.array_equal(s[0], whole.power(th, ph))
+
+
+# --------------------------------------------------------------------------- ICOMP 1 node azimuths, reversed axes
+
+def _grd_text(igrid: int, xs: float, ys: float, xe: float, ye: float, nx: int, ny: int, field) -> str:
+    """A one-set KLIMIT = 0 .grd written by hand per the documented layout (x fastest), ICOMP = 1, NCOMP = 2."""
+    lines = ["hand-written ICOMP 1 grid", "++++", "1", f"1 1 2 {igrid}", "0 0", f"{xs!r} {ys!r} {xe!r} {ye!r}",
+             f"{nx} {ny} 0"]
+    for j in range(ny):
+        y = ys + (ye - ys) / (ny - 1) * j
+        for i in range(nx):
+            x = xs + (xe - xs) / (nx - 1) * i
+            et, ep = field(x, y)
+            lines.append(f"{et.real!r} {et.imag!r} {ep.real!r} {ep.imag!r}")
+    return "\n".join(lines) + "\n"
+
+
+def _local_of_e_theta_real(et):
+    """Local Stokes of (E_theta, E_phi) = (et, j), et real: I = et^2 + 1, Q = et^2 - 1, U = 0, V = 2 Im(et (-j))."""
+    return np.stack([et ** 2 + 1, et ** 2 - 1, np.zeros_like(et), -2 * et])
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_icomp1_uv_grid_stokes_are_the_local_stokes_at_the_nodes(tmp_path, reverse):
+    # (E_theta, E_phi) = (2 + 50 u + 30 v, j): the Stokes on (e_theta, e_phi) follow from the fields alone,
+    # whatever the node azimuth atan2(v, u); a grid written with XS > XE, YS > YE must give the same
+    def field(u, v):
+        return 2.0 + 50 * u + 30 * v + 0j, 1j
+    lim = (0.02, 0.02, -0.02, -0.02) if reverse else (-0.02, -0.02, 0.02, 0.02)
+    p = tmp_path / "e1.grd"
+    p.write_text(_grd_text(1, *lim, 5, 5, field))
+    pat = pattern_from_grasp(p)
+    uu, vv = np.meshgrid(np.linspace(-0.02, 0.02, 5), np.linspace(-0.02, 0.02, 5))
+    off = np.hypot(uu, vv) > 0  # the centre's Q, U are a limit along phi (conventions #35)
+    inside = np.hypot(uu, vv) <= 0.02 + 1e-12  # nodes inside the coverage circle
+    u, v = uu[off & inside], vv[off & inside]
+    s = pat.stokes(np.arcsin(np.hypot(u, v)), np.mod(np.arctan2(v, u), 2 * np.pi))
+    # at a node the bilinear weights are 0/1 to rounding: 1e-12 of I ~ 5
+    np.testing.assert_allclose(s, _local_of_e_theta_real(2.0 + 50 * u + 30 * v), rtol=0, atol=1e-11)
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_icomp1_theta_phi_grid_stokes_are_the_local_stokes_at_the_nodes(tmp_path, reverse):
+    # (E_theta, E_phi) = (2 + theta/10 deg + phi/100 deg, j), phi 0..330 step 30, theta 0..20 step 5;
+    # written with XS > XE and YS > YE (reverse) the file holds the same nodes in the opposite order
+    def field(phi, theta):
+        return 2.0 + theta / 10 + phi / 100 + 0j, 1j
+    lim = (330.0, 20.0, 0.0, 0.0) if reverse else (0.0, 0.0, 330.0, 20.0)
+    p = tmp_path / "e1tp.grd"
+    p.write_text(_grd_text(7, *lim, 12, 5, field))
+    pat = pattern_from_grasp(p)
+    th, ph = np.meshgrid(np.arange(5.0, 20.1, 5.0), np.arange(0.0, 331.0, 30.0), indexing="ij")
+    s = pat.stokes(D(th), D(ph))
+    np.testing.assert_allclose(s, _local_of_e_theta_real(2.0 + th / 10 + ph / 100), rtol=0, atol=1e-11)

@@ -213,6 +213,28 @@ def test_cut_sets_split_repeated_azimuths(tmp_path):
     assert sets[1][0].field[0, 0].real == 0.55
 
 
+def test_cut_sets_keep_fine_azimuth_steps_in_one_set():
+    # cuts every 0.5 deg (C = 0, 0.5, 1, 1.5) are four azimuths of one set: C is compared to 1e-9 deg,
+    # not to the degree (there 0.5 rounds to 0 and would start a second set)
+    cuts = [Cut(header=f"phi' = {c}", v_ini=-1.0, v_inc=1.0, v_num=3, c=c, icomp=3, icut=1, ncomp=2,
+                field=np.ones((2, 3))) for c in (0.0, 0.5, 1.0, 1.5)]
+    assert [[c.c for c in st] for st in CutFile(path=None, cuts=cuts).cut_sets()] == [[0.0, 0.5, 1.0, 1.5]]
+    # and the same four twice (two frequencies) are two sets of four
+    assert [len(st) for st in CutFile(path=None, cuts=cuts + cuts).cut_sets()] == [4, 4]
+
+
+def test_write_cut_refuses_a_header_the_reader_would_take_for_a_control_line(tmp_path):
+    # a header of 7 numbers would be read back as the control line: refused before anything is written
+    bad = Cut(header="-10.0 5.0 5 0.0 3 1 2", v_ini=-10.0, v_inc=5.0, v_num=5, c=0.0, icomp=3, icut=1, ncomp=2,
+              field=np.ones((2, 5)))
+    with pytest.raises(ValueError, match="looks like a control line"):
+        write_cut(tmp_path / "x.cut", [bad])
+    blank = Cut(header="  ", v_ini=-10.0, v_inc=5.0, v_num=5, c=0.0, icomp=3, icut=1, ncomp=2, field=np.ones((2, 5)))
+    with pytest.raises(ValueError, match="blank header"):
+        write_cut(tmp_path / "x.cut", [blank])
+    assert not list(tmp_path.iterdir())
+
+
 def test_fortran_number_forms(tmp_path):
     # 3-digit exponent without "E" and Fortran "D" exponents, as GRASP writes them
     text = TWO_CUTS.replace("0.54 0.72 0.0 0.0", "0.54D+00 0.72d0 0.1000000000-100 0.0")
@@ -374,6 +396,36 @@ def test_grd_truncated(tmp_path):
 def test_grd_extra_content(tmp_path):
     p = _write(tmp_path, "extra.grd", UV_GRD + "\n1 2 3 4\n")
     _assert_error(p, read_grd, 37, "after the last")
+
+
+# The smallest grids with a zero step: NX = 2 (or NY = 2) nodes on one x (y), written by hand.
+_TWO_NODE_GRD = """\
+two-node grid
+++++
+1
+1 3 2 1
+0 0
+{limits}
+{size} 0
+""" + "1 0 0 0\n" * 4
+
+
+@pytest.mark.parametrize("limits,size,words", [
+    ("0.01 -0.01 0.01 0.01", "2 2", ["XS = XE = 0.01 with NX = 2 > 1", "DX = 0"]),
+    ("-0.01 0.02 0.01 0.02", "2 2", ["YS = YE = 0.02 with NY = 2 > 1", "DY = 0"]),
+    ("0.01 0.02 0.01 0.02", "1 4", ["YS = YE = 0.02 with NY = 4 > 1"]),  # NX = 1: XS = XE is fine, NY is not
+])
+def test_grd_zero_step_with_two_nodes(tmp_path, limits, size, words):
+    # the check applies from N = 2 nodes (one step) on, on the limits line (line 6)
+    p = _write(tmp_path, "flat2.grd", _TWO_NODE_GRD.format(limits=limits, size=size))
+    _assert_error(p, read_grd, 6, *words)
+
+
+def test_grd_one_node_axis_has_no_step(tmp_path):
+    # NX = 1 with XS = XE (a single column) is a valid grid: DX = 0 by definition, x = XS
+    s = read_grd(_write(tmp_path, "col.grd", _TWO_NODE_GRD.format(limits="0.01 -0.03 0.01 0.03", size="1 4"))).sets[0]
+    assert s.dx == 0.0 and s.x.tolist() == [0.01]
+    np.testing.assert_allclose(s.y, [-0.03, -0.01, 0.01, 0.03], rtol=0, atol=1e-17)  # DY = 0.06 / 3
 
 
 # TP_GRD lines: 8 "1 4", 13 "1 4", 18 "2 2" (row limits), 19-20 row-3 data.

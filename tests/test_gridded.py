@@ -156,6 +156,58 @@ def test_theta_phi_pole_is_averaged():
     np.testing.assert_allclose(pat.power(0.0, D([0.0, 90.0, 180.0])), 2.0)
 
 
+
+def test_theta_phi_azimuths_starting_above_zero_wrap_around():
+    # phi nodes 15, 105, 195, 285 deg, J constant in theta: J = 1, 2, 3, 4; an azimuth below the first
+    # node lies in the closing cell [285, 375]: phi = 5 deg has t = (365 - 285)/90 = 8/9
+    pat = ThetaPhiGridPattern(D([1.0, 2.0]), D([15.0, 105.0, 195.0, 285.0]), [[1.0, 2, 3, 4], [1, 2, 3, 4]],
+                              name="shifted")
+    assert pat.power(D(1.5), D(5.0)) == pytest.approx(4 + (1 - 4) * 8 / 9, rel=1e-12)
+    assert pat.power(D(1.5), D(-40.0)) == pytest.approx(4 + (1 - 4) * 7 / 18, rel=1e-12)  # 320 deg: t = 35/90
+    assert pat.power(D(1.5), D(60.0)) == pytest.approx(1.5, rel=1e-12)  # halfway 15 .. 105
+
+
+@pytest.mark.parametrize("phi_deg, refused", [([0, 100, 200], True), ([0, 90, 180], True), ([0, 90, 180, 270], False),
+                                              ([10, 130, 250], False)])
+def test_theta_phi_circle_closing_gap_no_larger_than_the_largest_step(phi_deg, refused):
+    # the gap that closes the circle (phi_0 + 360 - phi_last) may not exceed the largest step between nodes:
+    # 160 > 100 and 180 > 90 leave part of the circle without data; 90 = 90 and 120 = 120 are a full circle
+    theta = D([1.0, 2.0])
+    J = np.ones((2, len(phi_deg)))
+    if refused:
+        with pytest.raises(ValueError, match="do not cover the full circle"):
+            ThetaPhiGridPattern(theta, D(phi_deg), J, name="gap")
+    else:
+        assert ThetaPhiGridPattern(theta, D(phi_deg), J, name="gap").power(D(1.5), D(355.0)) == pytest.approx(1.0)
+
+
+def test_theta_phi_closing_column_is_averaged_with_the_first():
+    # [0, 360]: the phi = 360 column is the phi = 0 direction again; when the file's two differ, their mean
+    theta = D([1.0, 2.0])
+    pat = ThetaPhiGridPattern(theta, D([0, 120, 240, 360]), [[1.0, 5, 5, 3], [2.0, 5, 5, 6]], name="closed")
+    np.testing.assert_allclose(pat.phi_nodes, D([0, 120, 240]))
+    np.testing.assert_allclose(pat.node_power[:, 0], [2.0, 4.0], rtol=1e-15)  # (1 + 3)/2, (2 + 6)/2
+    assert pat.power(D(1.0), D(360.0)) == pytest.approx(2.0, rel=1e-15)
+
+
+def test_south_pole_keeps_ludwig3_q_u_per_azimuth_and_averages_i_v():
+    # conventions #35: at theta = 180 deg Ludwig-3 turns by 2 phi, so Q3, U3 keep their value per azimuth;
+    # J and V are one direction's and are averaged over the azimuths
+    theta = D([0.0, 90.0, 180.0])
+    phi = D([0.0, 90.0, 180.0, 270.0])
+    J = np.array([[4.0, 4, 4, 4], [4, 4, 4, 4], [4, 6, 4, 6]])
+    st = np.zeros((3, 3, 4))
+    st[0, 2] = [1.0, -1.0, 1.0, -1.0]   # Q3 at the south pole (e.g. a co-polar field, basis turning by 2 phi)
+    st[1, 2] = [0.5, -0.5, 0.5, -0.5]   # U3
+    st[2, 2] = [0.2, 0.4, 0.2, 0.4]     # V: one direction, mean 0.3
+    pat = ThetaPhiGridPattern(theta, phi, J, stokes3=st, name="south")
+    ns = pat.node_stokes
+    np.testing.assert_array_equal(ns[0, -1], st[0, 2])
+    np.testing.assert_array_equal(ns[1, -1], st[1, 2])
+    np.testing.assert_allclose(ns[2, -1], 0.3, rtol=1e-15)
+    np.testing.assert_allclose(pat.node_power[-1], 5.0, rtol=1e-15)  # (4 + 6 + 4 + 6)/4
+
+
 # --------------------------------------------------------------------------- cuts
 
 
@@ -239,6 +291,41 @@ def test_one_sided_cuts():
     assert pat.power(D(10.0), D(315.0)) == pytest.approx((16 + 1) / 2)
 
 
+
+def _one_sided(c, start, stop, step=5.0):
+    th = np.arange(start, stop + 1e-9, step)
+    return Cut(header="h", v_ini=start, v_inc=step, v_num=th.size, c=c, icomp=3, icut=1, ncomp=2,
+               field=np.array([np.sqrt(1.0 + th / 10), np.zeros(th.size)]))
+
+
+def test_polar_table_keeps_the_common_theta_range():
+    # three cuts cover theta 0..20, one 5..20: the table keeps the common nodes 5, 10, 15, 20
+    pat = CutPattern([_one_sided(c, 0.0, 20.0) for c in (0.0, 90.0, 180.0)] + [_one_sided(270.0, 5.0, 20.0)],
+                     name="common")
+    np.testing.assert_allclose(pat.theta_nodes, D([5.0, 10.0, 15.0, 20.0]), rtol=0, atol=1e-15)
+    assert pat.theta_min == pytest.approx(D(5.0)) and pat.theta_max == pytest.approx(D(20.0))
+    assert pat.power(D(10.0), D(45.0)) == pytest.approx(2.0, rel=1e-12)  # J = 1 + theta/10 deg on every cut
+
+
+def test_polar_table_refuses_equally_many_but_different_theta_nodes():
+    # common range [1, 20] deg: the 0..20 cuts keep 5, 10, 15, 20 and the 1..21 cut 1, 6, 11, 16 -- as many
+    # nodes, at other colatitudes: refused, not interpolated as if they were the same
+    cuts = [_one_sided(c, 0.0, 20.0) for c in (0.0, 90.0, 180.0)] + [_one_sided(270.0, 1.0, 21.0)]
+    with pytest.raises(ValueError, match="not sampled on common theta nodes"):
+        CutPattern(cuts, name="offset")
+
+
+def test_negative_node_power_is_refused():
+    # J is a power: a negative node value is an error naming the pattern, for every grid type
+    with pytest.raises(ValueError, match=r"^tp: power has negative values \(min -1"):
+        ThetaPhiGridPattern(D([0.0, 1.0]), D([0.0, 90.0, 180.0, 270.0]), [[1.0, 1, 1, 1], [-1.0, 1, 1, 1]], name="tp")
+    u = np.linspace(-0.01, 0.01, 3)
+    J = np.ones((3, 3))
+    J[0, 0] = -0.5
+    with pytest.raises(ValueError, match=r"^uv: power has negative values \(min -0.5"):
+        UVGridPattern(u, u, J, name="uv")
+
+
 # --------------------------------------------------------------------------- dispatch and samplers
 
 
@@ -311,3 +398,19 @@ def test_sampler_argument_checks(tmp_path):
     with pytest.raises(ValueError):
         sample_uv_grd(lambda t, p: -np.ones_like(t), tmp_path / "x.grd", du=0.001, umax=0.01)
     assert not list(tmp_path.iterdir())
+
+
+def test_sampler_refusals_name_the_argument(tmp_path):
+    # theta' beyond 180 deg is not a direction of a polar cut; a cross-polar fraction outside [0, 1] is named
+    with pytest.raises(ValueError, match="theta_max_deg = 181.0 exceeds 180"):
+        sample_cut(_elliptic, tmp_path / "x.cut", dtheta_deg=1.0, dphi_deg=90.0, theta_max_deg=181.0)
+    for f in (-0.25, 1.5):
+        with pytest.raises(ValueError, match=rf"cross_fraction = {f} must lie in \[0, 1\]"):
+            sample_uv_grd(_elliptic, tmp_path / "x.grd", du=0.001, umax=0.01, cross_fraction=f)
+        with pytest.raises(ValueError, match=rf"cross_fraction = {f} must lie in \[0, 1\]"):
+            sample_cut(_elliptic, tmp_path / "x.cut", dtheta_deg=1.0, dphi_deg=90.0, theta_max_deg=2.0,
+                       cross_fraction=f)
+    assert not list(tmp_path.iterdir())
+    # the bounds themselves are allowed: f = 1 puts all the power in the cross-polar component
+    g = sample_uv_grd(_elliptic, tmp_path / "all_cx.grd", du=0.001, umax=0.01, cross_fraction=1.0)
+    np.testing.assert_array_equal(g.sets[0].field[0], 0.0)
