@@ -286,15 +286,19 @@ def _frame_of(header: dict, coord: str | None, default_coord: str | None, source
     raise ValueError(f"{source}: no COORDSYS in the header and no coord argument; cannot tell the frame")
 
 
+def _is_partial(header) -> bool:
+    """Whether a HEALPix table header describes a partial sky (column 1 the pixel index)."""
+    return (str(header.get("OBJECT", "")).strip().upper() == "PARTIAL"
+            or str(header.get("INDXSCHM", "")).strip().upper() == "EXPLICIT")
+
+
 def _unit_scale(header: dict, field: int, source: str) -> tuple[object, float]:
     """The column's TUNIT and its factor to K (1 with a warning when the header has none).
 
     ``field`` counts map fields: in a partial sky (``INDXSCHM = EXPLICIT``) column 1 is the
     pixel index, so map field ``field`` is column ``field + 2``.
     """
-    partial = (str(header.get("OBJECT", "")).strip().upper() == "PARTIAL"
-               or str(header.get("INDXSCHM", "")).strip().upper() == "EXPLICIT")
-    column = field + (2 if partial else 1)
+    column = field + (2 if _is_partial(header) else 1)
     unit = header.get(f"TUNIT{column}")
     if unit is None or str(unit).strip() == "":
         log.warning("%s: no TUNIT%d in the header; assuming K (RJ)", source, column)
@@ -338,8 +342,7 @@ def _table_fields(path: str, source: str) -> list[TableField]:
             if not isinstance(hdu, afits.BinTableHDU):
                 raise _TableError(f"{source}: HDU 1 is {_describe_hdu(hdu)}, not a binary table: {_TABLE_HINT}")
             header = hdu.header
-            partial = (str(header.get("OBJECT", "")).strip().upper() == "PARTIAL"
-                       or str(header.get("INDXSCHM", "")).strip().upper() == "EXPLICIT")
+            partial = _is_partial(header)
             rows = int(header["NAXIS2"])
             out = [TableField(str(c.name), rows * int(getattr(c.format, "repeat", 1) or 1), str(c.format),
                               not partial) for c in hdu.columns]
