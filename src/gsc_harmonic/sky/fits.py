@@ -94,20 +94,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .base import Sky
+from .fits_header import POL_CONVENTIONS, normalise_coord, normalise_pol_convention, unit_to_kelvin
 
 log = logging.getLogger(__name__)
 
 __all__ = ["read_fits_sky", "check_fits_sky_file", "TableField", "normalise_coord", "unit_to_kelvin",
            "normalise_pol_convention", "POL_CONVENTIONS"]
 
-_COORD_ALIASES: dict[str, str] = {
-    "G": "G", "GALACTIC": "G",
-    "E": "E", "ECLIPTIC": "E",
-    "C": "C", "CELESTIAL": "C", "Q": "C", "EQUATORIAL": "C",
-}
-
-#: Polarization conventions a FITS sky may be written in (``POLCCONV``); the package's own is COSMO.
-POL_CONVENTIONS: tuple[str, ...] = ("COSMO", "IAU")
 #: names of the fields read by ``pol=True``
 _TQU = ("T", "Q", "U")
 #: FITS binary-table format letters of numbers a map column may hold (integers and reals)
@@ -128,60 +121,6 @@ class TableField(NamedTuple):
     n_values: int
     tform: str
     full_sky: bool
-
-
-# Multiplicative factor to kelvin (Rayleigh-Jeans antenna temperature).
-_UNIT_TO_K: dict[str, float] = {
-    "k": 1.0, "k_rj": 1.0, "krj": 1.0,
-    "mk": 1.0e-3, "mk_rj": 1.0e-3, "mkrj": 1.0e-3,
-    "uk": 1.0e-6, "uk_rj": 1.0e-6, "ukrj": 1.0e-6,
-    "muk": 1.0e-6, "muk_rj": 1.0e-6, "mukrj": 1.0e-6,
-    "\u00b5k": 1.0e-6, "\u00b5k_rj": 1.0e-6, "\u03bck": 1.0e-6, "\u03bck_rj": 1.0e-6,
-}
-
-
-def normalise_coord(value: str, *, what: str = "coordinate system") -> str:
-    """Map a frame name to healpy's one-letter code ``"G"``, ``"E"`` or ``"C"``.
-
-    Parameters
-    ----------
-    value : str
-        ``G``/``GALACTIC``, ``E``/``ECLIPTIC`` or ``C``/``CELESTIAL``/``Q``/``EQUATORIAL``
-        (case-insensitive, surrounding blanks ignored).
-    what : str
-        Description used in the error message.
-
-    Raises
-    ------
-    ValueError
-        If the name is not one of the above.
-    """
-    key = str(value).strip().upper()
-    if key not in _COORD_ALIASES:
-        raise ValueError(f"unknown {what} {value!r}; expected one of {sorted(_COORD_ALIASES)}")
-    return _COORD_ALIASES[key]
-
-
-def unit_to_kelvin(unit: str) -> float:
-    """Factor converting values in ``unit`` to K (RJ antenna temperature).
-
-    Parameters
-    ----------
-    unit : str
-        ``K``, ``K_RJ``, ``mK``, ``uK``, ``muK`` (optionally ``_RJ``), case-insensitive.
-
-    Raises
-    ------
-    ValueError
-        For any other unit, naming it.
-    """
-    key = str(unit).strip().lower().replace(" ", "")
-    if key not in _UNIT_TO_K:
-        raise ValueError(
-            f"unsupported temperature unit {unit!r}; accepted: K, K_RJ, mK, uK, muK "
-            "(Rayleigh-Jeans antenna temperature)"
-        )
-    return _UNIT_TO_K[key]
 
 
 def _fill_bad(m: NDArray[np.float64], bad: NDArray[np.bool_], fill: str, source: str) -> NDArray[np.float64]:
@@ -307,20 +246,6 @@ def _unit_scale(header: dict, field: int, source: str) -> tuple[object, float]:
         return unit, unit_to_kelvin(str(unit))
     except ValueError as exc:
         raise ValueError(f"{source}: {exc}") from exc
-
-
-def normalise_pol_convention(value: str, *, what: str = "polarization convention") -> str:
-    """``"COSMO"`` or ``"IAU"`` from a POLCCONV value or an argument (case-insensitive, blanks ignored).
-
-    Raises
-    ------
-    ValueError
-        For any other value, naming it.
-    """
-    key = str(value).strip().upper()
-    if key not in POL_CONVENTIONS:
-        raise ValueError(f"unknown {what} {value!r}; expected one of {list(POL_CONVENTIONS)}")
-    return key
 
 
 _TABLE_HINT = "a HEALPix map is a binary table in HDU 1 whose columns hold 12*nside**2 pixels (healpy.write_map)"
