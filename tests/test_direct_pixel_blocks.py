@@ -15,6 +15,7 @@ from gsc_harmonic.beams.base import Pattern
 from gsc_harmonic.beams.regions import Region
 from gsc_harmonic.convolve.direct import BLOCK_ELEMENTS, convolve_direct, solid_angle_direct
 from gsc_harmonic.sky.base import Sky
+from gsc_harmonic.sky.random import bandlimited_sky
 
 DEG = np.pi / 180.0
 
@@ -44,11 +45,8 @@ def _constant_sky(t0):
 
 
 def _random_sky(rng, lmax):
-    n = hp.Alm.getsize(lmax)
-    ls, ms = hp.Alm.getlm(lmax, np.arange(n))
-    alm = (rng.normal(size=n) + 1j * rng.normal(size=n)) * 1e-3 / (ls + 1.0)
-    alm[ms == 0] = alm[ms == 0].real
-    return Sky(alm=alm, name="random")
+    # C_l ~ 1 / (l + 1)^2, 1 mK rms: any band-limited sky serves these identities
+    return bandlimited_sky(lmax, rng, spectrum=lambda ell: 1.0 / (ell + 1.0) ** 2, amplitude_K=1e-3)
 
 
 NSIDE, NFRAMES = 64, 32

@@ -13,6 +13,7 @@ from gsc_harmonic.beams.regions import Region, split_regions
 from gsc_harmonic.conventions import euler_to_frames
 from gsc_harmonic.convolve.harmonic import HarmonicEngine, HarmonicSettings
 from gsc_harmonic.sky.base import Sky
+from gsc_harmonic.sky.random import bandlimited_sky
 
 DEG = np.pi / 180.0
 
@@ -27,11 +28,8 @@ class Lopsided(Pattern):
 
 
 def _sky(rng, lmax):
-    n = hp.Alm.getsize(lmax)
-    ls, ms = hp.Alm.getlm(lmax, np.arange(n))
-    alm = (rng.normal(size=n) + 1j * rng.normal(size=n)) * 1e-3 / (ls + 1.0)
-    alm[ms == 0] = alm[ms == 0].real
-    return Sky(alm=alm, name="random")
+    # C_l ~ 1 / (l + 1)^2, 1 mK rms: any band-limited sky serves these identities
+    return bandlimited_sky(lmax, rng, spectrum=lambda ell: 1.0 / (ell + 1.0) ** 2, amplitude_K=1e-3)
 
 
 @pytest.fixture(scope="module")

@@ -225,7 +225,7 @@ def _frame_of(header: dict, coord: str | None, default_coord: str | None, source
     raise ValueError(f"{source}: no COORDSYS in the header and no coord argument; cannot tell the frame")
 
 
-def _is_partial(header) -> bool:
+def _is_partial(header: Any) -> bool:
     """Whether a HEALPix table header describes a partial sky (column 1 the pixel index)."""
     return (str(header.get("OBJECT", "")).strip().upper() == "PARTIAL"
             or str(header.get("INDXSCHM", "")).strip().upper() == "EXPLICIT")
