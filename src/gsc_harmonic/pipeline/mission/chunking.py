@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ...config import MissionConfig
 from ...scan.planck import Detector, PlanckScan
-from .circle_resampling import CircleSpec, circle_spec
+from .circle_resampling import NUFFT_METHOD, ONE_PASS_METHOD, CircleSpec, circle_spec
 
 log = logging.getLogger(__name__)
 
@@ -86,6 +86,9 @@ class ChunkPlan:
         Resampled circles whose phases repeat, neither TOD nor pointing written: the stages
         compute and bin only each period's first repeat (``circles.repeat`` samples), each
         sample counting ``weight`` times, as a ring set's.
+    one_pass : bool
+        Resampled circles whose phases never repeat, neither TOD nor pointing written: each
+        sample's pointing, value and sums in one compiled pass (:mod:`.one_pass`), no time line.
     """
 
     detectors: list[Detector]
@@ -105,14 +108,19 @@ class ChunkPlan:
     polarized: bool = False
     circles: CircleSpec | None = None
     compact: bool = False
+    one_pass: bool = False
 
     @classmethod
     def from_scan(cls, scan: PlanckScan, options: MissionConfig, nside: int, polarized: bool = False,
                   lmax: int | None = None) -> "ChunkPlan":
         """The plan of a mission; ``lmax`` (the regions' largest) enables resampled circles."""
         rings = bool(options.ring_set_reuse and scan.phases_repeat)
-        circles = (circle_spec(int(lmax), repeat=scan.repeat_samples)
-                   if (lmax is not None and resamples_circles(scan, options.ring_set_reuse)) else None)
+        writes = bool(options.write_tod or options.write_pointing)
+        circles = None
+        if lmax is not None and resamples_circles(scan, options.ring_set_reuse):
+            one_pass = scan.repeat_samples is None and not writes
+            circles = circle_spec(int(lmax), repeat=scan.repeat_samples,
+                                  method=ONE_PASS_METHOD if one_pass else NUFFT_METHOD)
         if options.ring_set_reuse and not rings:
             log.info("ring sets off: sample phases do not repeat (axis_motion=%s, %.6g samples per spin, %.6g spins "
                      "per period); %s", scan.axis_motion, scan.samples_per_spin_float,
@@ -122,7 +130,7 @@ class ChunkPlan:
         n_periods, cp = scan.n_periods, int(options.chunk_periods)
         nspp = scan.spins_per_period if rings else None
         repeats = None if circles is None or circles.repeat is None else int(scan.samples_per_period) // circles.repeat
-        compact = repeats is not None and not (options.write_tod or options.write_pointing)
+        compact = repeats is not None and not writes
         if not rings and scan.phases_repeat:  # PlanckScan.pointing copies each period's circle to its spins
             fold = int(scan.spins_per_period)
         elif scan.repeat_samples is not None and not compact:
@@ -137,7 +145,8 @@ class ChunkPlan:
                    fold_spins=fold, weight=int(nspp) if rings else (repeats if compact else 1),
                    first=scan.period_first_sample(np.arange(n_periods + 1)),
                    tod_dtype=np.float64 if options.tod_precision == "float64" else np.float32,
-                   polarized=bool(polarized), circles=circles, compact=compact)
+                   polarized=bool(polarized), circles=circles, compact=compact,
+                   one_pass=circles is not None and circles.method == ONE_PASS_METHOD)
 
     @property
     def layout(self) -> str:

@@ -53,11 +53,18 @@ from numpy.typing import NDArray
 from ...scan.planck import Detector, PlanckScan
 from ...scan.quaternions import quaternion_to_pointing
 
-__all__ = ["CIRCLE_EPSILON", "CircleSpec", "circle_spec", "circle_pointing", "circle_coefficients",
+__all__ = ["CIRCLE_EPSILON", "CIRCLE_METHODS", "NUFFT_METHOD", "ONE_PASS_METHOD", "CircleSpec", "circle_spec",
+           "circle_pointing", "circle_coefficients",
            "CircleResampler", "resample_circles"]
 
 #: accuracy asked of ``ducc0.nufft.u2nu`` (module docstring: <= 2.8e-5 of the peak at lmax = 383)
 CIRCLE_EPSILON = 1e-6
+#: the circles read by ``ducc0.nufft.u2nu`` (:class:`CircleResampler`)
+NUFFT_METHOD = "ducc0.nufft.u2nu"
+#: the circles on a 16x finer grid read by 6-point Lagrange interpolation (:mod:`.one_pass`)
+ONE_PASS_METHOD = "fft_x16_lagrange6"
+#: the ways of reading a circle at the samples' phases
+CIRCLE_METHODS = (NUFFT_METHOD, ONE_PASS_METHOD)
 
 
 @dataclass(frozen=True)
@@ -74,12 +81,17 @@ class CircleSpec:
         ``ducc0.nufft`` accuracy.
     repeat : int or None
         Samples m after which the phases repeat within every period (``PlanckScan.repeat_samples``), or None.
+    method : str
+        How the circles are read at the samples' phases: :data:`NUFFT_METHOD` (``ducc0.nufft``, at
+        ``epsilon``), or :data:`ONE_PASS_METHOD` (a 16x finer grid and 6-point Lagrange
+        interpolation, the one-pass bin stage of maps-only missions whose phases never repeat).
     """
 
     n_phase: int
     lmax: int
     epsilon: float = CIRCLE_EPSILON
     repeat: int | None = None
+    method: str = NUFFT_METHOD
 
     def __post_init__(self) -> None:
         if int(self.lmax) != self.lmax or self.lmax < 0:
@@ -91,17 +103,20 @@ class CircleSpec:
             raise ValueError(f"CircleSpec.epsilon = {self.epsilon!r}: must be in (2e-13, 0.1]")
         if self.repeat is not None and (int(self.repeat) != self.repeat or self.repeat < 1):
             raise ValueError(f"CircleSpec.repeat = {self.repeat!r}: must be None or an integer >= 1")
+        if self.method not in CIRCLE_METHODS:
+            raise ValueError(f"CircleSpec.method = {self.method!r}: must be one of {CIRCLE_METHODS}")
 
     def attr(self) -> str:
         """JSON text of the root attribute ``circle_resampling`` (docs/file_formats.md)."""
         return json.dumps({"n_phase": int(self.n_phase), "lmax": int(self.lmax), "epsilon": float(self.epsilon),
-                           "method": "ducc0.nufft.u2nu", "repeat_samples": self.repeat}, sort_keys=True)
+                           "method": self.method, "repeat_samples": self.repeat}, sort_keys=True)
 
 
-def circle_spec(lmax: int, epsilon: float = CIRCLE_EPSILON, repeat: int | None = None) -> CircleSpec:
+def circle_spec(lmax: int, epsilon: float = CIRCLE_EPSILON, repeat: int | None = None,
+                method: str = NUFFT_METHOD) -> CircleSpec:
     """The :class:`CircleSpec` of regions whose largest band limit is ``lmax``: N = good_size(2 lmax + 1)."""
     return CircleSpec(n_phase=int(ducc0.fft.good_size(2 * int(lmax) + 1)), lmax=int(lmax), epsilon=float(epsilon),
-                      repeat=repeat)
+                      repeat=repeat, method=method)
 
 
 def circle_pointing(scan: PlanckScan, periods: Sequence[int] | NDArray, detector: Detector,

@@ -1,4 +1,5 @@
-"""A chunk from start to increment: pointing -> interpolate -> bin, optionally with the next pointing prefetched."""
+"""A chunk from start to increment: pointing -> interpolate -> bin (with the next pointing prefetched, optionally),
+or held circles -> one pass (:mod:`.one_pass`)."""
 from __future__ import annotations
 
 import time
@@ -13,7 +14,8 @@ from ...config import MissionConfig
 from ...convolve.harmonic import HarmonicEngine
 from .binning import bin_chunk
 from .chunking import ChunkPlan
-from .interpolate import interpolate_chunk, interpolate_circles
+from .interpolate import held_circles, interpolate_chunk, interpolate_circles
+from .one_pass import one_pass_increment
 from .pointing import ChunkPointing
 
 __all__ = ["Chunk", "ChunkComputer"]
@@ -79,8 +81,23 @@ class ChunkComputer:
                      pix=pix if keep else None, times=(0.0, t2 - t1, t3 - t2), pol_ata=inc.pol_ata,
                      pol_atd=inc.pol_atd)
 
+    def one_pass(self, c: int) -> Chunk:
+        """Chunk c of a one-pass plan (``ChunkPlan.one_pass``): held circles, then pointing, values and sums at once."""
+        t1 = time.perf_counter()
+        circles = held_circles(self.engine, self.pointing.scan, self.plan, c)
+        t2 = time.perf_counter()
+        lmax = np.array([int(s.lmax) for s in self.engine.settings], dtype=np.int64)
+        inc = one_pass_increment(self.plan, self.pointing.scan, circles, lmax, c, self.pointing.nthreads)
+        t3 = time.perf_counter()
+        return Chunk(inc.sums, inc.hits, inc.stats, computed=self.plan.interpolated(c), sig=None, ptg=None, pix=None,
+                     times=(0.0, t2 - t1, t3 - t2), pol_ata=inc.pol_ata, pol_atd=inc.pol_atd)
+
     def run(self, chunks: Sequence[int]) -> Iterator[tuple[int, Chunk]]:
         """(c, Chunk) for ``chunks``, in order."""
+        if self.plan.one_pass:  # no pointing stage: the one pass computes each sample's own
+            for c in chunks:
+                yield c, self.one_pass(c)
+            return
         pool = ThreadPoolExecutor(max_workers=1) if self.prefetch else None
         pending = None
         try:

@@ -18,7 +18,7 @@ from ...scan.planck import PlanckScan
 from .chunking import ChunkPlan
 from .circle_resampling import CircleResampler, circle_pointing
 
-__all__ = ["interpolate_chunk", "interpolate_circles"]
+__all__ = ["held_circles", "interpolate_chunk", "interpolate_circles"]
 
 
 def interpolate_chunk(engine: HarmonicEngine, ptg: NDArray[np.float64], n_det: int) -> list[dict[str, NDArray]]:
@@ -47,16 +47,11 @@ def interpolate_circles(engine: HarmonicEngine, scan: PlanckScan, plan: ChunkPla
     chunk) serves every period.
     Accuracy: :mod:`.circle_resampling`.
     """
+    circles = held_circles(engine, scan, plan, c)
     spec = plan.circles
-    if spec is None:
-        raise ValueError("interpolate_circles: the plan does not resample circles (ChunkPlan.circles is None)")
     p0, p1 = plan.periods(c)
-    n_per, n = p1 - p0, spec.n_phase
-    ptg = np.concatenate([circle_pointing(scan, np.arange(p0, p1), d, n).reshape(-1, 3) for d in plan.detectors])
-    fine = engine.convolve_pointing(ptg, check=False)
+    n = spec.n_phase
     regions = [r.name for r in engine.regions]
-    # functions in region-major order: the detectors of one region pair up in one complex transform
-    circles = np.stack([fine[r].reshape(plan.n_det, n_per, n) for r in regions])  # (n_reg, n_det, n_per, n)
     lmax = np.repeat([int(s.lmax) for s in engine.settings], plan.n_det)
     longest = int(np.diff(plan.first).max()) if spec.repeat is None else int(spec.repeat)
     resampler = _resampler(float(scan.samples_per_spin_float), longest, int(lmax.max()), float(spec.epsilon),
@@ -74,6 +69,23 @@ def interpolate_circles(engine: HarmonicEngine, scan: PlanckScan, plan: ChunkPla
                 out[d][r][at:at + size].reshape(-1, m)[...] = vals[j * plan.n_det + d]
         at += size
     return out
+
+
+def held_circles(engine: HarmonicEngine, scan: PlanckScan, plan: ChunkPlan, c: int) -> NDArray[np.float64]:
+    """Each region's held circle of every detector and period of chunk c: (n_reg, n_det, n_per, n_phase), K.
+
+    Point j of a circle is at spin phase 2 pi j / n_phase (:func:`~.circle_resampling.circle_pointing`);
+    one ``interpol`` call per region for the whole chunk.
+    """
+    spec = plan.circles
+    if spec is None:
+        raise ValueError("interpolate_circles: the plan does not resample circles (ChunkPlan.circles is None)")
+    p0, p1 = plan.periods(c)
+    n_per, n = p1 - p0, spec.n_phase
+    ptg = np.concatenate([circle_pointing(scan, np.arange(p0, p1), d, n).reshape(-1, 3) for d in plan.detectors])
+    fine = engine.convolve_pointing(ptg, check=False)
+    # region-major: the detectors of one region pair up in one complex transform of the resampling
+    return np.stack([fine[r.name].reshape(plan.n_det, n_per, n) for r in engine.regions])
 
 
 @functools.lru_cache(maxsize=2)

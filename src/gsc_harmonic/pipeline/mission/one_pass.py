@@ -1,0 +1,142 @@
+"""One-pass bin stage of maps-only resampled circles whose phases never repeat: pointing, values and sums per sample.
+
+Where the spin axis is held but the sample phases never repeat (32.5123 Hz; periods that are not whole
+spins), and neither TOD nor pointing is written, the time line itself is never needed: each sample's
+pixel, cos 2psi, sin 2psi and resampled value go straight into the sums.  This module does it in one
+compiled pass (:func:`~.one_pass_kernels.bin_circle_pieces`, numba), instead of the pointing,
+interpolate and bin stages' arrays (every sample's pointing, pixel and value written to memory and
+read back, ~120 ns per sample on the project's 2-core machine against ~30 here:
+``validate/benchmark_resampled_circles.py``, docs/mission.md).
+
+**Values.**  Each period's held circle (:func:`~.interpolate.held_circles`, N = ``n_phase`` phases,
+band limit lmax_r per region) is brought to a grid of :data:`FINE_FACTOR` N phases by zero-padded FFT
+(exact band-limited interpolation, to rounding), then read at each sample's spin phase by 6-point
+Lagrange interpolation.  Its error on a band-limited g is at most
+max |prod_{j=-2}^{3} (t - j)| / 6! (lmax h)^6 sum_m |c_m| <= 4.9e-3 (2 pi / 32)^6 sqrt(2 lmax + 1) max |g|
+(h = 2 pi / (16 N), N >= 2 lmax + 1): 7.6e-6 of the circle's peak at lmax = 383, 1.7e-5 at lmax = 2000,
+within the stated 1e-4 of the region's peak (``circle_resampling``), which ``tests/test_one_pass.py``
+checks against the brute-force maps.
+
+**Pointing.**  Each sample's quaternion is the time line's, q = cos(omega/2) A + sin(omega/2) B, with
+the pieces' angle addition of :class:`~gsc_harmonic.scan.phase_pieces.HalfPhase` (the same A', B',
+steps and products); pixel and cos/sin 2psi come from q directly (:mod:`.one_pass_kernels`): the
+same angles as the brute force's to rounding, the same pixel wherever a sample is not within ~1e-15
+of a pixel boundary (tests compare the hits exactly).
+
+**Bits.**  The pieces are dealt to two fixed lanes, each summed on its own and added in lane order,
+so the sums do not depend on the threads (``engine.nthreads``), as in
+:func:`gsc_harmonic.maps.pol_binning.bin_pol_streams`.
+"""
+from __future__ import annotations
+
+import math
+
+import ducc0
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from ...scan.phase_pieces import PIECE, pieces as piece_grid
+from ...scan.planck import PlanckScan
+from .binning import Increment
+from .chunking import ChunkPlan
+from .circle_resampling import ONE_PASS_METHOD
+from .one_pass_kernels import ATAN_COEFFS, bin_circle_pieces
+
+__all__ = ["FINE_FACTOR", "ONE_PASS_METHOD", "fine_circles", "one_pass_increment"]
+
+#: the fine phase grid has FINE_FACTOR times the circle's N phases
+FINE_FACTOR = 16
+#: periods whose fine circles are held at once (bounds the grid's memory: 16 x 2 x 3 x 12288 x 8 B = 9 MiB)
+_GROUP = 16
+
+
+def fine_circles(circles: NDArray[np.float64], lmax: NDArray[np.int64], factor: int = FINE_FACTOR
+                 ) -> NDArray[np.float64]:
+    """Circles (..., N) at ``factor`` N uniform phases, each band-limited at its ``lmax`` (broadcast on ``...``).
+
+    Point i of the result is at omega = 2 pi (i - 2) / (factor N) for i = 0 ... factor N + 4: the grid
+    wrapped by two points before and three after, the 6-point Lagrange stencil's reach
+    (:func:`~.one_pass_kernels.lagrange6`).  Modes |m| > lmax are dropped, as in
+    :func:`~.circle_resampling.circle_coefficients`.
+    """
+    circles = np.asarray(circles, dtype=np.float64)
+    n = circles.shape[-1]
+    m_fine = int(factor) * n
+    spec = ducc0.fft.r2c(circles, axes=(circles.ndim - 1,), forward=True, inorm=2)
+    lm = np.broadcast_to(np.asarray(lmax, dtype=np.int64)[..., None], spec.shape[:-1] + (1,))
+    keep = np.arange(spec.shape[-1]) <= lm
+    padded = np.zeros(spec.shape[:-1] + (m_fine // 2 + 1,), dtype=np.complex128)
+    padded[..., :spec.shape[-1]] = np.where(keep, spec, 0.0)
+    if n % 2 == 0:  # the Nyquist mode of N (never kept: lmax <= (N - 1) / 2) must not double
+        padded[..., n // 2] = 0.0
+    fine = ducc0.fft.c2r(padded, axes=(circles.ndim - 1,), lastsize=m_fine, forward=False, inorm=0)
+    return np.concatenate([fine[..., -2:], fine, fine[..., :3]], axis=-1)
+
+
+def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range):
+    """Pieces (index into ``periods``, lo, hi, lo - B), their (A', B') per detector, and each one's first phase."""
+    half = scan._half
+    rows, abq, omega = [], [], []
+    ab = [scan.period_quaternions(np.asarray(periods), d) for d in plan.detectors]
+    for i, p in enumerate(periods):
+        for lo, hi in piece_grid(int(plan.first[p]), int(plan.first[p + 1])):
+            start, ch, sh = half.piece_start(lo, hi)
+            rows.append((i, lo, hi, lo - start))
+            abq.append([(ch * a[i] + sh * b[i], ch * b[i] - sh * a[i]) for a, b in ab])  # HalfPhase.fill_piece's
+            omega.append(lo)
+    return (np.asarray(rows, dtype=np.int64).reshape(-1, 4), np.asarray(abq, dtype=np.float64),
+            scan.spin_phase(np.asarray(omega, dtype=np.int64)))
+
+
+def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.float64], lmax: NDArray[np.int64],
+                       c: int, nthreads: int = 1) -> Increment:
+    """What chunk c adds to the running state, from its held circles (n_reg, n_det, n_per, N), K.
+
+    ``lmax`` (n_reg,): each region's band limit.  The same :class:`~.binning.Increment` as
+    :func:`~.binning.bin_chunk` of the resampled time line (weight 1), to the resampling's accuracy.
+    """
+    n_reg, n_det, n_per, _ = circles.shape
+    p0, p1 = plan.periods(c)
+    if n_per != p1 - p0 or n_det != plan.n_det:
+        raise ValueError(f"one_pass_increment: circles {circles.shape} do not match chunk {c} "
+                         f"({plan.n_det} detectors, {p1 - p0} periods)")
+    k_cols = n_det * (1 + n_reg) + (5 + 2 * n_reg if plan.polarized else 0)
+    acc = np.zeros((2, plan.npix, k_cols))
+    stats = np.zeros((2, n_det, n_reg, 4))
+    stats[..., 0], stats[..., 1] = np.inf, -np.inf
+    steps_c, steps_s = scan._half.steps
+    step = 2.0 * math.pi / scan.samples_per_spin_float
+    numba.set_num_threads(max(1, min(int(nthreads), numba.config.NUMBA_NUM_THREADS)))
+    for g0 in range(p0, p1, _GROUP):
+        g1 = min(g0 + _GROUP, p1)
+        # (n_reg, n_det, g, N) -> (g, n_det, n_reg, 16 N + 5)
+        fine = fine_circles(circles[:, :, g0 - p0:g1 - p0].transpose(2, 1, 0, 3), lmax[None, None, :])
+        rows, abq, omega = _pieces(scan, plan, range(g0, g1))
+        sizes = np.cumsum(rows[:, 2] - rows[:, 1])
+        split = int(np.searchsorted(sizes, sizes[-1] / 2.0)) + 1 if sizes.size else 0
+        bin_circle_pieces(rows, abq, min(split, rows.shape[0]), steps_c, steps_s, np.append(omega, step), fine,
+                          FINE_FACTOR * circles.shape[-1], int(plan.nside), bool(plan.polarized), ATAN_COEFFS,
+                          acc, stats)
+    total = acc[0] + acc[1]  # lane order: the same bits on any number of threads
+    hits = np.empty((n_det, plan.npix), dtype=np.int64)
+    sums = np.empty((n_det, n_reg, plan.npix))
+    for d in range(n_det):
+        base = d * (1 + n_reg)
+        hits[d] = np.rint(total[:, base]).astype(np.int64)
+        sums[d] = total[:, base + 1:base + 1 + n_reg].T
+    out_stats = np.empty((n_det, n_reg, 4))
+    out_stats[..., 0] = stats[..., 0].min(0)
+    out_stats[..., 1] = stats[..., 1].max(0)
+    out_stats[..., 2:] = stats[0, ..., 2:] + stats[1, ..., 2:]
+    if not plan.polarized:
+        return Increment(sums, hits, out_stats)
+    pol0 = n_det * (1 + n_reg)
+    ata = np.empty((6, plan.npix))
+    ata[0] = hits.sum(0)
+    ata[1:] = total[:, pol0:pol0 + 5].T
+    atd = np.empty((n_reg, 3, plan.npix))
+    atd[:, 0] = sums.sum(0)
+    atd[:, 1] = total[:, pol0 + 5::2].T
+    atd[:, 2] = total[:, pol0 + 6::2].T
+    return Increment(sums, hits, out_stats, ata, atd)
