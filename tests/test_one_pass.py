@@ -17,7 +17,7 @@ from gsc_harmonic.config import MissionConfig
 from gsc_harmonic.pipeline.mission import ChunkPlan, stream_mission
 from gsc_harmonic.pipeline.mission.circle_resampling import NUFFT_METHOD, ONE_PASS_METHOD
 from gsc_harmonic.pipeline.mission.one_pass import FINE_FACTOR, fine_circles
-from gsc_harmonic.pipeline.mission.one_pass_kernels import ATAN_COEFFS, atan2_fast, lagrange6, ring_pixel
+from gsc_harmonic.pipeline.mission.one_pass_kernels import atan2_fast, lagrange_stencils, ring_pixels, stencil_values
 from gsc_harmonic.scan.planck import PlanckScan
 
 from test_circle_resampling import IRREGULAR, LFI30, NSIDE, TARGET, UNALIGNED, engine, pol_engine  # noqa: F401
@@ -33,51 +33,64 @@ def test_fast_arctangent_is_libm_to_two_ulp():
     t8 = math.tan(math.pi / 8)
     pts += [(0.0, 1.0), (0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (1.0, 1.0), (-1.0, -1.0), (t8, 1.0), (1.0, t8),
             (-t8, -1.0), (1e-300, 1.0), (0.0, 0.0)]
-    err = max(abs(atan2_fast(y, x, ATAN_COEFFS) - math.atan2(y, x)) for y, x in pts)
+    err = max(abs(atan2_fast(y, x) - math.atan2(y, x)) for y, x in pts)
     # the fit's 2.2e-16 on |t| <= tan(pi/8) plus the rounding of pi/4, pi/2, pi and their sums: a few ulp of pi
     assert err <= 4 * ULP * math.pi, err
-
-
-def _directions(rng, n):
-    v = rng.normal(size=(n, 3))
-    v /= np.linalg.norm(v, axis=1)[:, None]
-    return v
 
 
 @pytest.mark.parametrize("nside", [1, 2, 8, 12, 32, 1024])
 def test_ring_pixel_is_healpy(nside):
     rng = np.random.default_rng(nside)
-    v = _directions(rng, 3000)
-    # near the poles (the polar caps' sin-theta form), on the cap boundary z = 2/3, on pixel edges phi = k pi/2
-    z_extra = np.concatenate([1.0 - 10.0 ** rng.uniform(-15, -2, 300), -(1.0 - 10.0 ** rng.uniform(-15, -2, 300)),
-                              np.full(100, 2.0 / 3.0), np.full(100, -2.0 / 3.0), rng.uniform(-1, 1, 200)])
-    phi_extra = np.concatenate([rng.uniform(0, 2 * np.pi, 800), (np.pi / 2) * rng.integers(0, 4, 200)])
-    s = np.sqrt(1.0 - z_extra ** 2)
-    v = np.concatenate([v, np.stack([s * np.cos(phi_extra), s * np.sin(phi_extra), z_extra], 1)])
-    theta = np.arccos(np.clip(v[:, 2], -1, 1))
-    phi = np.arctan2(v[:, 1], v[:, 0])
-    ours = np.array([ring_pixel(z, math.hypot(x, y), y, x, nside, ATAN_COEFFS) for x, y, z in v])
-    # healpy from the same (theta, phi): equal except where the two arccos/sin round across an edge
+    n = 20000
+    theta = np.arccos(rng.uniform(-1, 1, n))
+    # near the poles (the caps' 1 - |z| kept from sin^2(theta/2)), on the cap boundaries z = +-2/3, on the
+    # zone edges phi = k pi / 2, phi just below 2 pi
+    theta = np.concatenate([theta, 10.0 ** rng.uniform(-8, -1, 500), np.pi - 10.0 ** rng.uniform(-8, -1, 500),
+                            np.full(200, np.arccos(2.0 / 3.0)), np.full(200, np.arccos(-2.0 / 3.0)),
+                            np.arccos(rng.uniform(-1, 1, 300)), np.arccos(rng.uniform(-1, 1, 100))])
+    phi = np.concatenate([rng.uniform(0, 2 * np.pi, n + 1400), (np.pi / 2) * rng.integers(0, 4, 300),
+                          2 * np.pi - 10.0 ** rng.uniform(-15, -3, 100)])
+    r1, r2 = np.cos(theta / 2) ** 2, np.sin(theta / 2) ** 2
+    # any common positive factor of (r1, r2) and of (sin, cos) leaves the pixel as it is
+    ours = ring_pixels(3.0 * r1, 3.0 * r2, 0.5 * np.sin(phi), 0.5 * np.cos(phi), nside)
     ref = hp.ang2pix(nside, theta, phi)
-    assert np.mean(ours == ref) >= 0.999
     diff = np.flatnonzero(ours != ref)
-    for i in diff:  # any disagreement is a sample on an edge: a 1e-12 nudge of theta puts healpy on our side
-        nudged = {int(hp.ang2pix(nside, theta[i] + e, phi[i] + f)) for e in (-1e-12, 0, 1e-12) for f in (-1e-12, 0, 1e-12)}
-        assert int(ours[i]) in nudged, (i, v[i])
+    # the two differ only where the angles' rounding falls on an edge: a 1e-12 nudge puts healpy on our side
+    assert diff.size <= 0.002 * theta.size, diff.size
+    for i in diff:
+        nudged = {int(hp.ang2pix(nside, theta[i] + e, phi[i] + f)) for e in (-1e-12, 0, 1e-12)
+                  for f in (-1e-12, 0, 1e-12)}
+        assert int(ours[i]) in nudged, (i, theta[i], phi[i])
 
 
-def test_lagrange_weights_reproduce_quintics_and_sum_to_one():
-    w = np.empty(6)
-    nodes = np.arange(-2, 4, dtype=float)
+def _stencils(omega, n_fine):
+    wts, idx = np.empty((6, omega.size)), np.empty(omega.size, dtype=np.int64)
+    for k, w0 in enumerate(omega):  # one sample per call: any phases
+        w1, i1 = np.empty((6, 1)), np.empty(1, dtype=np.int64)
+        lagrange_stencils(1, float(w0), 0.0, n_fine / (2 * np.pi), n_fine, w1, i1)
+        wts[:, k], idx[k] = w1[:, 0], i1[0]
+    return wts, idx
+
+
+def test_lagrange_stencils_reproduce_quintics_and_wrap():
+    n_fine = 64
     rng = np.random.default_rng(5)
-    for t in np.concatenate([[0.0, 0.5, 1.0 - 1e-12], rng.uniform(0, 1, 20)]):
-        lagrange6(float(t), w)
-        for deg in range(6):
-            # exact for polynomials of degree <= 5 (six nodes), to rounding
-            assert abs(np.dot(w, nodes ** deg) - t ** deg) <= 200 * ULP
-        assert abs(w.sum() - 1.0) <= 10 * ULP
-    lagrange6(0.0, w)
-    np.testing.assert_array_equal(w, [0, 0, 1, 0, 0, 0])  # on a node: that node alone
+    omega = np.concatenate([[0.0, np.pi, 2 * np.pi - 1e-9, 2 * np.pi + 0.3, 9 * np.pi], rng.uniform(0, 20, 40)])
+    wts, idx = _stencils(omega, n_fine)
+    x = omega * (n_fine / (2 * np.pi))  # the stencils' own arithmetic, so that t is the same number
+    i0 = np.floor(x)
+    np.testing.assert_array_equal(idx, np.mod(i0, n_fine).astype(np.int64))
+    nodes = np.arange(-2, 4, dtype=float)
+    for deg in range(6):  # exact for polynomials of degree <= 5 (six nodes), to rounding
+        np.testing.assert_allclose(nodes ** deg @ wts, (x - i0) ** deg, rtol=0, atol=300 * ULP)
+    on_node, _ = _stencils(np.array([2 * np.pi * 5 / n_fine]), n_fine)
+    np.testing.assert_allclose(on_node[:, 0], [0, 0, 1, 0, 0, 0], rtol=0, atol=1e-13)  # on a node: that node
+    # the same stencils from a start phase and a step as one by one
+    w2, i2 = np.empty((6, 50)), np.empty(50, dtype=np.int64)
+    lagrange_stencils(50, 0.7, 0.05, n_fine / (2 * np.pi), n_fine, w2, i2)
+    w1, i1 = _stencils(0.7 + 0.05 * np.arange(50), n_fine)
+    np.testing.assert_array_equal(i2, i1)
+    np.testing.assert_allclose(w2, w1, rtol=0, atol=1e-13)
 
 
 def test_fine_circles_are_the_band_limited_circle_and_its_error_is_bounded():
@@ -90,25 +103,22 @@ def test_fine_circles_are_the_band_limited_circle_and_its_error_is_bounded():
         return np.cos(np.outer(w, m)) @ a + np.sin(np.outer(w, m)) @ b
 
     coarse = g(2 * np.pi * np.arange(n) / n)
+    n_fine = FINE_FACTOR * n
     # a mode above the band limit is dropped, as circle_coefficients does
     noisy = coarse + np.cos((lmax + 1) * 2 * np.pi * np.arange(n) / n)
     for circ in (coarse, noisy):
         fine = fine_circles(circ[None], np.array([lmax]))[0]
-        i = np.arange(-2, FINE_FACTOR * n + 3)
-        np.testing.assert_allclose(fine, g(2 * np.pi * i / (FINE_FACTOR * n)), rtol=0, atol=1e-12 * np.abs(a).sum())
+        i = np.arange(-2, n_fine + 3)
+        np.testing.assert_allclose(fine, g(2 * np.pi * i / n_fine), rtol=0, atol=1e-12 * np.abs(a).sum())
     # 6-point Lagrange on the fine grid at random phases, against the closed form: the module's bound
     fine = fine_circles(coarse[None], np.array([lmax]))[0]
     omega = rng.uniform(0, 2 * np.pi, 5000)
-    x = omega * FINE_FACTOR * n / (2 * np.pi)
-    w = np.empty(6)
-    vals = []
-    for xi in x:
-        i0 = math.floor(xi)
-        lagrange6(xi - i0, w)
-        vals.append(np.dot(w, fine[i0 % (FINE_FACTOR * n):][:6]))
-    err = np.max(np.abs(np.array(vals) - g(omega)))
-    h = 2 * np.pi / (FINE_FACTOR * n)
-    bound = 4.9e-3 * (lmax * h) ** 6 * np.sum(np.hypot(a, b))  # sum |c_m| = sum_m sqrt(a^2 + b^2) / 1 per +-m
+    wts, idx = _stencils(omega, n_fine)
+    vals = np.empty(omega.size)
+    stencil_values(omega.size, fine, wts, idx, vals)
+    err = np.max(np.abs(vals - g(omega)))
+    h = 2 * np.pi / n_fine
+    bound = 4.9e-3 * (lmax * h) ** 6 * np.sum(np.hypot(a, b))  # sum over m of |c_m| + |c_-m| = hypot(a, b)
     assert err <= bound
     assert err > 1e-3 * bound  # the error is the interpolation's, not zero: the bound is not vacuous here
 

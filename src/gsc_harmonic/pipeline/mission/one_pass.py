@@ -41,7 +41,7 @@ from ...scan.planck import PlanckScan
 from .binning import Increment
 from .chunking import ChunkPlan
 from .circle_resampling import ONE_PASS_METHOD
-from .one_pass_kernels import ATAN_COEFFS, bin_circle_pieces
+from .one_pass_kernels import bin_circle_pieces
 
 __all__ = ["FINE_FACTOR", "ONE_PASS_METHOD", "fine_circles", "one_pass_increment"]
 
@@ -51,27 +51,30 @@ FINE_FACTOR = 16
 _GROUP = 16
 
 
-def fine_circles(circles: NDArray[np.float64], lmax: NDArray[np.int64], factor: int = FINE_FACTOR
-                 ) -> NDArray[np.float64]:
+def fine_circles(circles: NDArray[np.float64], lmax: NDArray[np.int64], factor: int = FINE_FACTOR,
+                 nthreads: int = 1) -> NDArray[np.float64]:
     """Circles (..., N) at ``factor`` N uniform phases, each band-limited at its ``lmax`` (broadcast on ``...``).
 
     Point i of the result is at omega = 2 pi (i - 2) / (factor N) for i = 0 ... factor N + 4: the grid
     wrapped by two points before and three after, the 6-point Lagrange stencil's reach
-    (:func:`~.one_pass_kernels.lagrange6`).  Modes |m| > lmax are dropped, as in
+    (:func:`~.one_pass_kernels.lagrange_stencils`).  Modes |m| > lmax are dropped, as in
     :func:`~.circle_resampling.circle_coefficients`.
     """
     circles = np.asarray(circles, dtype=np.float64)
     n = circles.shape[-1]
     m_fine = int(factor) * n
-    spec = ducc0.fft.r2c(circles, axes=(circles.ndim - 1,), forward=True, inorm=2)
+    axis = (circles.ndim - 1,)
+    spec = ducc0.fft.r2c(circles, axes=axis, forward=True, inorm=2, nthreads=int(nthreads))
     lm = np.broadcast_to(np.asarray(lmax, dtype=np.int64)[..., None], spec.shape[:-1] + (1,))
-    keep = np.arange(spec.shape[-1]) <= lm
     padded = np.zeros(spec.shape[:-1] + (m_fine // 2 + 1,), dtype=np.complex128)
-    padded[..., :spec.shape[-1]] = np.where(keep, spec, 0.0)
-    if n % 2 == 0:  # the Nyquist mode of N (never kept: lmax <= (N - 1) / 2) must not double
-        padded[..., n // 2] = 0.0
-    fine = ducc0.fft.c2r(padded, axes=(circles.ndim - 1,), lastsize=m_fine, forward=False, inorm=0)
-    return np.concatenate([fine[..., -2:], fine, fine[..., :3]], axis=-1)
+    # |m| <= lmax only (lmax <= (N - 1) / 2: the Nyquist mode of an even N is never kept, so never doubled)
+    padded[..., :spec.shape[-1]] = np.where(np.arange(spec.shape[-1]) <= lm, spec, 0.0)
+    out = np.empty(circles.shape[:-1] + (m_fine + 5,))
+    ducc0.fft.c2r(padded, axes=axis, lastsize=m_fine, forward=False, inorm=0, out=out[..., 2:m_fine + 2],
+                  nthreads=int(nthreads))
+    out[..., :2] = out[..., m_fine:m_fine + 2]
+    out[..., m_fine + 2:] = out[..., 2:5]
+    return out
 
 
 def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range):
@@ -111,13 +114,13 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
     for g0 in range(p0, p1, _GROUP):
         g1 = min(g0 + _GROUP, p1)
         # (n_reg, n_det, g, N) -> (g, n_det, n_reg, 16 N + 5)
-        fine = fine_circles(circles[:, :, g0 - p0:g1 - p0].transpose(2, 1, 0, 3), lmax[None, None, :])
+        fine = fine_circles(circles[:, :, g0 - p0:g1 - p0].transpose(2, 1, 0, 3), lmax[None, None, :],
+                            nthreads=nthreads)
         rows, abq, omega = _pieces(scan, plan, range(g0, g1))
         sizes = np.cumsum(rows[:, 2] - rows[:, 1])
         split = int(np.searchsorted(sizes, sizes[-1] / 2.0)) + 1 if sizes.size else 0
-        bin_circle_pieces(rows, abq, min(split, rows.shape[0]), steps_c, steps_s, np.append(omega, step), fine,
-                          FINE_FACTOR * circles.shape[-1], int(plan.nside), bool(plan.polarized), ATAN_COEFFS,
-                          acc, stats)
+        bin_circle_pieces(rows, abq, min(split, rows.shape[0]), steps_c, steps_s, omega, step, fine,
+                          FINE_FACTOR * circles.shape[-1], int(plan.nside), bool(plan.polarized), acc, stats)
     total = acc[0] + acc[1]  # lane order: the same bits on any number of threads
     hits = np.empty((n_det, plan.npix), dtype=np.int64)
     sums = np.empty((n_det, n_reg, plan.npix))

@@ -22,155 +22,192 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["ATAN_COEFFS", "EDGE_GUARD", "atan2_fast", "ring_pixel", "lagrange6", "bin_circle_pieces"]
+__all__ = ["ATAN_COEFFS", "BLOCK", "atan2_fast", "ring_pixel", "ring_pixels", "lagrange_stencils", "stencil_values",
+           "bin_circle_pieces"]
 
 _TAN_PI_8 = math.tan(math.pi / 8.0)
 
 
-def _atan_coefficients(degree: int = 12) -> np.ndarray:
+def _atan_coefficients(degree: int = 10) -> tuple[float, ...]:
     """atan(x) = x P(x^2) on |x| <= tan(pi/8): least-squares P of ``degree`` on 400 Chebyshev nodes in x^2.
 
-    Max error 2.2e-16 (rounding) over the interval, checked by ``tests/test_one_pass.py``.
+    Max error 2.8e-16 over the interval (rounding), checked by ``tests/test_one_pass.py``; highest power first.
     """
     z_max = _TAN_PI_8 ** 2
     z = 0.5 * z_max * (1.0 - np.cos(np.pi * (np.arange(400) + 0.5) / 400))
     x = np.sqrt(z)
-    return np.polynomial.polynomial.polyfit(z, np.arctan(x) / x, degree)[::-1].copy()  # highest power first
+    return tuple(float(c) for c in np.polynomial.polynomial.polyfit(z, np.arctan(x) / x, degree)[::-1])
 
 
 #: Horner coefficients (highest power of x^2 first) of atan(x) / x on |x| <= tan(pi/8)
 ATAN_COEFFS = _atan_coefficients()
-#: an edge coordinate closer than this to a whole number makes :func:`ring_pixel` use the exact arctangent
-EDGE_GUARD = 1e-9
+_C = ATAN_COEFFS
 
 
-@numba.njit(cache=True, inline="always")
-def _atan_unit(t: float, coeffs) -> float:
-    """atan(t) for 0 <= t <= 1."""
-    off = 0.0
-    if t > _TAN_PI_8:
-        t = (t - 1.0) / (t + 1.0)
-        off = 0.25 * math.pi
-    z = t * t
-    p = coeffs[0]
-    for i in range(1, coeffs.shape[0]):
-        p = p * z + coeffs[i]
-    return off + t * p
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def atan2_fast(y: float, x: float) -> float:
+    """atan2(y, x) in (-pi, pi], radians, within a few ulp of pi of libm's; branch-free (it vectorises).
 
-
-@numba.njit(cache=True)
-def atan2_fast(y: float, x: float, coeffs) -> float:
-    """atan2(y, x) in (-pi, pi], radians, to 2.2e-16 of it plus rounding (``coeffs`` = :data:`ATAN_COEFFS`)."""
+    With m = min(|x|, |y|), M = max(|x|, |y|): atan(m / M) directly when m <= tan(pi/8) M, else
+    pi/4 + atan((m - M) / (m + M)); one division either way.  atan2(0, 0) = 0.
+    """
     ax, ay = abs(x), abs(y)
-    if ax == 0.0 and ay == 0.0:
-        return 0.0
-    if ay <= ax:
-        a = _atan_unit(ay / ax, coeffs)
-    else:
-        a = 0.5 * math.pi - _atan_unit(ax / ay, coeffs)
-    if x < 0.0:
-        a = math.pi - a
+    mn, mx = min(ax, ay), max(ax, ay)
+    big = mn > _TAN_PI_8 * mx
+    num = mn - mx if big else mn
+    den = mn + mx if big else mx
+    t = num / den if den > 0.0 else 0.0
+    z = t * t
+    p = ((((((((((_C[0] * z + _C[1]) * z + _C[2]) * z + _C[3]) * z + _C[4]) * z + _C[5]) * z + _C[6]) * z
+             + _C[7]) * z + _C[8]) * z + _C[9]) * z + _C[10])
+    a = t * p + (0.25 * math.pi if big else 0.0)
+    a = 0.5 * math.pi - a if ay > ax else a
+    a = math.pi - a if x < 0.0 else a
     return -a if y < 0.0 else a
 
 
-@numba.njit(cache=True, inline="always")
-def _near_whole(v: float) -> bool:
-    f = v - math.floor(v)
-    return f < EDGE_GUARD or f > 1.0 - EDGE_GUARD
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def ring_pixel(r1: float, r2: float, sin_phi: float, cos_phi: float, nside: int) -> int:
+    """HEALPix RING pixel of the direction cos theta = (r1 - r2) / (r1 + r2), phi = atan2(sin_phi, cos_phi).
 
-
-@numba.njit(cache=True)
-def _ring_pixel(z: float, sth: float, phi: float, nside: int) -> tuple[int, bool]:
-    """(RING pixel, an edge coordinate is within EDGE_GUARD of a whole number) of (cos theta, sin theta, phi)."""
-    za = abs(z)
-    tt = phi * (2.0 / math.pi)
-    tt = tt - 4.0 * math.floor(tt * 0.25)  # in [0, 4)
-    if tt >= 4.0:
-        tt = 0.0
-    if za <= 2.0 / 3.0:
-        nl4 = 4 * nside
-        t1 = nside * (0.5 + tt)
-        t2 = nside * z * 0.75
-        near = _near_whole(t1 - t2) or _near_whole(t1 + t2)
-        jp = int(math.floor(t1 - t2))
-        jm = int(math.floor(t1 + t2))
-        ir = nside + 1 + jp - jm
-        kshift = 1 - (ir & 1)
-        ip = (jp + jm - nside + kshift + 1) // 2
-        ip = ip % nl4
-        return 2 * nside * (nside - 1) + (ir - 1) * nl4 + ip, near
-    ntt = int(math.floor(tt))
-    if ntt >= 4:
-        ntt = 3
-    tp = tt - ntt
-    if za < 0.99:
-        tmp = nside * math.sqrt(3.0 * (1.0 - za))
-    else:
-        tmp = nside * sth / math.sqrt((1.0 + za) / 3.0)
-    near = _near_whole(tt) or _near_whole(tp * tmp) or _near_whole((1.0 - tp) * tmp)
-    jp = int(math.floor(tp * tmp))
-    jm = int(math.floor((1.0 - tp) * tmp))
-    ir = jp + jm + 1
-    near = near or _near_whole(tt * ir)
-    ip = int(math.floor(tt * ir))
-    ip = ip % (4 * ir)
-    if z > 0.0:
-        return 2 * ir * (ir - 1) + ip, near
-    return 12 * nside * nside - 2 * ir * (ir + 1) + ip, near
-
-
-@numba.njit(cache=True)
-def ring_pixel(z: float, sth: float, sin_phi: float, cos_phi: float, nside: int, coeffs) -> int:
-    """HEALPix RING pixel of the direction with cos theta = z, sin theta = sth and phi = atan2(sin_phi, cos_phi).
-
-    ``sin_phi``, ``cos_phi`` need only be proportional to sin phi, cos phi (any positive factor).
+    r1 = cos^2(theta/2), r2 = sin^2(theta/2) up to a common positive factor (for a pointing's
+    quaternion, w^2 + z^2 and x^2 + y^2), so that 1 - |cos theta| = 2 min(r1, r2) / (r1 + r2) keeps its
+    precision at the poles; ``sin_phi``, ``cos_phi`` up to a common positive factor.  Both zones are
+    computed and one selected (no branch: the loop that calls it vectorises).  No integer division.
     """
-    phi = atan2_fast(sin_phi, cos_phi, coeffs)
-    if phi < 0.0:
-        phi += 2.0 * math.pi
-    pix, near = _ring_pixel(z, sth, phi, nside)
-    if near:
-        phi = math.atan2(sin_phi, cos_phi)
-        if phi < 0.0:
-            phi += 2.0 * math.pi
-        pix, near = _ring_pixel(z, sth, phi, nside)
-    return pix
+    inv = 1.0 / (r1 + r2)
+    z = (r1 - r2) * inv
+    za = abs(z)
+    phi = atan2_fast(sin_phi, cos_phi)
+    phi = phi + 2.0 * math.pi if phi < 0.0 else phi
+    tt = phi * (2.0 / math.pi)
+    tt = tt - 4.0 if tt >= 4.0 else tt
+    # equatorial zone, |z| <= 2/3
+    nl4 = 4 * nside
+    t1 = nside * (0.5 + tt)
+    t2 = nside * z * 0.75
+    jp = int(math.floor(t1 - t2))
+    jm = int(math.floor(t1 + t2))
+    ir = nside + 1 + jp - jm
+    ip = (jp + jm - nside + (1 - (ir & 1)) + 1) >> 1  # floor division by 2, negative values included
+    ip = ip - nl4 if ip >= nl4 else (ip + nl4 if ip < 0 else ip)
+    equatorial = 2 * nside * (nside - 1) + (ir - 1) * nl4 + ip
+    # polar caps
+    tmp = nside * math.sqrt(6.0 * min(r1, r2) * inv)  # nside sqrt(3 (1 - |z|))
+    ntt = min(math.floor(tt), 3.0)
+    tp = tt - ntt
+    jpp = int(math.floor(tp * tmp))
+    jmp = int(math.floor((1.0 - tp) * tmp))
+    irp = jpp + jmp + 1
+    ipp = int(math.floor(tt * irp))
+    ipp = ipp - 4 * irp if ipp >= 4 * irp else ipp
+    polar = 2 * irp * (irp - 1) + ipp if z > 0.0 else 12 * nside * nside - 2 * irp * (irp + 1) + ipp
+    return equatorial if za <= 2.0 / 3.0 else polar
 
 
-@numba.njit(cache=True, inline="always")
-def lagrange6(t: float, w) -> None:
-    """Weights w[0..5] of the 6-point Lagrange interpolation at t in [0, 1) between nodes -2, -1, 0, 1, 2, 3."""
-    a, b, c, d, e, f = t + 2.0, t + 1.0, t, t - 1.0, t - 2.0, t - 3.0
-    w[0] = -(b * c * d * e * f) / 120.0
-    w[1] = (a * c * d * e * f) / 24.0
-    w[2] = -(a * b * d * e * f) / 12.0
-    w[3] = (a * b * c * e * f) / 12.0
-    w[4] = -(a * b * c * d * f) / 24.0
-    w[5] = (a * b * c * d * e) / 120.0
+@numba.njit(cache=True, error_model="numpy")
+def ring_pixels(r1, r2, sin_phi, cos_phi, nside: int):
+    """:func:`ring_pixel` of arrays (n,): int64 (n,)."""
+    out = np.empty(r1.shape[0], dtype=np.int64)
+    for i in range(r1.shape[0]):
+        out[i] = ring_pixel(r1[i], r2[i], sin_phi[i], cos_phi[i], nside)
+    return out
 
 
-@numba.njit(cache=True, parallel=True)
-def bin_circle_pieces(pieces, piece_abq, lane_split, steps_c, steps_s, d_omega, fine, n_fine, nside, polarized,
-                      coeffs, acc, stats) -> None:
+#: samples per block of :func:`bin_circle_pieces`: its per-sample temporaries (~100 bytes each) stay in L1
+BLOCK = 256
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _block_pointing(n, j0, steps_c, steps_s, ab, nside, pix, c2, s2, pole) -> None:
+    """Pixels and cos/sin 2psi of n samples whose steps start at j0, quaternions (A', B') = ab (2, 4).
+
+    Branch-free, so it vectorises; ``pole[k]`` flags the samples on a pole of the map frame, whose
+    psi needs the exact arctangent (:func:`bin_circle_pieces` redoes them).
+    """
+    aw, ax, ay, az = ab[0, 0], ab[0, 1], ab[0, 2], ab[0, 3]
+    bw, bx, by, bz = ab[1, 0], ab[1, 1], ab[1, 2], ab[1, 3]
+    for k in range(n):
+        cj, sj = steps_c[j0 + k], steps_s[j0 + k]
+        qw = cj * aw + sj * bw
+        qx = cj * ax + sj * bx
+        qy = cj * ay + sj * by
+        qz = cj * az + sj * bz
+        r1 = qw * qw + qz * qz
+        r2 = qx * qx + qy * qy
+        pix[k] = ring_pixel(r1, r2, qz * qy - qw * qx, qw * qy + qz * qx, nside)
+        u = qw * qy - qz * qx
+        v = qw * qx + qz * qy
+        uv = u * u + v * v
+        inv = 1.0 / uv if uv > 0.0 else 0.0
+        c2[k] = (u * u - v * v) * inv
+        s2[k] = 2.0 * u * v * inv
+        pole[k] = uv == 0.0
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def lagrange_stencils(n, omega_first, d_omega, scale, n_fine, wts, idx) -> None:
+    """6-point Lagrange stencils of n samples at phases omega_first + k d_omega (radians), grid of n_fine per 2 pi.
+
+    x = omega scale (``scale`` = n_fine / 2 pi), i0 = floor(x), t = x - i0: wts[:, k] are the weights of
+    nodes i0 - 2 ... i0 + 3 at t (exact for polynomials of degree <= 5), idx[k] = i0 mod n_fine, the index
+    of node i0 - 2 in a grid padded by two nodes before (:func:`~.one_pass.fine_circles`).
+    """
+    for k in range(n):
+        x = (omega_first + k * d_omega) * scale
+        i0 = math.floor(x)
+        t = x - i0
+        a, b, c, d, e, f = t + 2.0, t + 1.0, t, t - 1.0, t - 2.0, t - 3.0
+        wts[0, k] = -(b * c * d * e * f) / 120.0
+        wts[1, k] = (a * c * d * e * f) / 24.0
+        wts[2, k] = -(a * b * d * e * f) / 12.0
+        wts[3, k] = (a * b * c * e * f) / 12.0
+        wts[4, k] = -(a * b * c * d * f) / 24.0
+        wts[5, k] = (a * b * c * d * e) / 120.0
+        idx[k] = int(i0 - n_fine * math.floor(i0 / n_fine))  # i0 mod n_fine without an integer division
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def stencil_values(n, fr, wts, idx, out) -> None:
+    """The circle fr (n_fine + 5,) at n samples: out[k] = sum_q wts[q, k] fr[idx[k] + q]."""
+    for k in range(n):
+        i = idx[k]
+        out[k] = (wts[0, k] * fr[i] + wts[1, k] * fr[i + 1] + wts[2, k] * fr[i + 2] + wts[3, k] * fr[i + 3]
+                  + wts[4, k] * fr[i + 4] + wts[5, k] * fr[i + 5])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _pole_cos_sin(cj, sj, ab):
+    """cos 2psi, sin 2psi of a sample on a pole of the map frame, psi = atan2(z, w) + atan2(x, y) exactly."""
+    qw = cj * ab[0, 0] + sj * ab[1, 0]
+    qx = cj * ab[0, 1] + sj * ab[1, 1]
+    qy = cj * ab[0, 2] + sj * ab[1, 2]
+    qz = cj * ab[0, 3] + sj * ab[1, 3]
+    psi = math.atan2(qz, qw) + math.atan2(qx, qy)
+    return math.cos(2.0 * psi), math.sin(2.0 * psi)
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def bin_circle_pieces(pieces, piece_abq, lane_split, steps_c, steps_s, omega0, d_omega, fine, n_fine, nside,
+                      polarized, acc, stats) -> None:
     """Pointing, pixel, cos/sin 2psi, resampled values and sums of the samples of time-line pieces, in two lanes.
 
     Parameters
     ----------
     pieces : int64 (P, 4)
         Per piece: period index into ``fine``, first and end sample k (lo <= k < hi), and lo - B
-        (B the piece's grid start, the index into ``steps_*``).
+        (B the piece's grid start, the index of its first sample into ``steps_*``).
     piece_abq : float64 (P, D, 2, 4)
         The detectors' quaternions (A', B') of each piece: q_k = steps_c[j] A' + steps_s[j] B'.
-        Rows 0 and 1 of the last-but-one axis; the spin phase of the piece's first sample and its step
-        are ``pieces`` index + ``d_omega``: see ``omega0`` below.
     lane_split : int
         Pieces [0, lane_split) are summed in lane 0, the rest in lane 1 (fixed: the bits do not depend
         on the threads).
     steps_c, steps_s : float64 (PIECE,)
         cos, sin of j pi / nu.
-    d_omega : float64 (P + 1,)
-        d_omega[P] is the phase step 2 pi / nu between samples, radians; d_omega[p] the spin phase
-        (radians, [0, 2 pi)) of piece p's first sample.
+    omega0 : float64 (P,)
+        Spin phase of each piece's first sample, radians in [0, 2 pi).
+    d_omega : float
+        Phase step 2 pi / nu between samples, radians.
     fine : float64 (n_per, D, R, n_fine + 5)
         Each period's circles on n_fine uniform phases, node i at index i + 2 (two before, three after, wrapped).
     acc : float64 (2, npix, K)
@@ -182,62 +219,57 @@ def bin_circle_pieces(pieces, piece_abq, lane_split, steps_c, steps_s, d_omega, 
     n_det, n_reg = piece_abq.shape[1], fine.shape[2]
     pol0 = n_det * (1 + n_reg)
     scale = n_fine / (2.0 * math.pi)
-    step = d_omega[pieces.shape[0]]
     for lane in numba.prange(2):
         lo_piece = 0 if lane == 0 else lane_split
         hi_piece = lane_split if lane == 0 else pieces.shape[0]
-        w = np.empty(6)
+        wts = np.empty((6, BLOCK))
+        idx = np.empty(BLOCK, dtype=np.int64)
+        pix = np.empty(BLOCK, dtype=np.int64)
+        c2 = np.empty(BLOCK)
+        s2 = np.empty(BLOCK)
+        pole = np.empty(BLOCK, dtype=np.bool_)
+        g = np.empty((n_reg, BLOCK))
         st = stats[lane]
         a = acc[lane]
         for pc in range(lo_piece, hi_piece):
-            per, k_lo, k_hi, j0 = pieces[pc, 0], pieces[pc, 1], pieces[pc, 2], pieces[pc, 3]
-            omega0 = d_omega[pc]
-            for k in range(k_lo, k_hi):
-                j = j0 + (k - k_lo)
-                cj, sj = steps_c[j], steps_s[j]
-                x = (omega0 + (k - k_lo) * step) * scale
-                i0 = math.floor(x)
-                lagrange6(x - i0, w)
-                i = int(i0) % n_fine
+            per, j_piece = pieces[pc, 0], pieces[pc, 3]
+            n_piece = pieces[pc, 2] - pieces[pc, 1]
+            for b0 in range(0, n_piece, BLOCK):
+                n = min(BLOCK, n_piece - b0)
+                lagrange_stencils(n, omega0[pc] + b0 * d_omega, d_omega, scale, n_fine, wts, idx)
                 for d in range(n_det):
-                    qw = cj * piece_abq[pc, d, 0, 0] + sj * piece_abq[pc, d, 1, 0]
-                    qx = cj * piece_abq[pc, d, 0, 1] + sj * piece_abq[pc, d, 1, 1]
-                    qy = cj * piece_abq[pc, d, 0, 2] + sj * piece_abq[pc, d, 1, 2]
-                    qz = cj * piece_abq[pc, d, 0, 3] + sj * piece_abq[pc, d, 1, 3]
-                    r1 = qw * qw + qz * qz
-                    r2 = qx * qx + qy * qy
-                    norm = r1 + r2
-                    z = (r1 - r2) / norm
-                    sth = 2.0 * math.sqrt(r1 * r2) / norm
-                    pix = ring_pixel(z, sth, qz * qy - qw * qx, qw * qy + qz * qx, nside, coeffs)
-                    base = d * (1 + n_reg)
-                    a[pix, base] += 1.0
+                    _block_pointing(n, j_piece + b0, steps_c, steps_s, piece_abq[pc, d], nside, pix, c2, s2, pole)
                     if polarized:
-                        u = qw * qy - qz * qx
-                        v = qw * qx + qz * qy
-                        uv = u * u + v * v
-                        if uv > 0.0:
-                            c2 = (u * u - v * v) / uv
-                            s2 = 2.0 * u * v / uv
-                        else:  # on a pole of the map frame: one of the two arctangents is atan2(0, 0) = 0
-                            psi = math.atan2(qz, qw) if r2 == 0.0 else math.atan2(qx, qy)
-                            c2, s2 = math.cos(2.0 * psi), math.sin(2.0 * psi)
-                        a[pix, pol0] += c2
-                        a[pix, pol0 + 1] += s2
-                        a[pix, pol0 + 2] += c2 * c2
-                        a[pix, pol0 + 3] += c2 * s2
-                        a[pix, pol0 + 4] += s2 * s2
+                        for k in range(n):
+                            if pole[k]:  # on a pole of the map frame: one of psi's arctangents is atan2(0, 0) = 0
+                                c2[k], s2[k] = _pole_cos_sin(steps_c[j_piece + b0 + k], steps_s[j_piece + b0 + k],
+                                                             piece_abq[pc, d])
+                    fd = fine[per, d]
                     for r in range(n_reg):
-                        g = (w[0] * fine[per, d, r, i] + w[1] * fine[per, d, r, i + 1]
-                             + w[2] * fine[per, d, r, i + 2] + w[3] * fine[per, d, r, i + 3]
-                             + w[4] * fine[per, d, r, i + 4] + w[5] * fine[per, d, r, i + 5])
-                        a[pix, base + 1 + r] += g
-                        if polarized:
-                            a[pix, pol0 + 5 + 2 * r] += g * c2
-                            a[pix, pol0 + 6 + 2 * r] += g * s2
-                        if g < st[d, r, 0]:
-                            st[d, r, 0] = g
-                        if g > st[d, r, 1]:
-                            st[d, r, 1] = g
-                        st[d, r, 2] += g
-                        st[d, r, 3] += g * g
+                        stencil_values(n, fd[r], wts, idx, g[r])
+                    base = d * (1 + n_reg)
+                    for k in range(n):
+                        p = pix[k]
+                        a[p, base] += 1.0
+                        for r in range(n_reg):
+                            a[p, base + 1 + r] += g[r, k]
+                    if polarized:
+                        for k in range(n):
+                            p, c, s = pix[k], c2[k], s2[k]
+                            a[p, pol0] += c
+                            a[p, pol0 + 1] += s
+                            a[p, pol0 + 2] += c * c
+                            a[p, pol0 + 3] += c * s
+                            a[p, pol0 + 4] += s * s
+                            for r in range(n_reg):
+                                a[p, pol0 + 5 + 2 * r] += g[r, k] * c
+                                a[p, pol0 + 6 + 2 * r] += g[r, k] * s
+                    for r in range(n_reg):
+                        lo, hi, sm, sq = st[d, r, 0], st[d, r, 1], st[d, r, 2], st[d, r, 3]
+                        for k in range(n):
+                            v = g[r, k]
+                            lo = min(lo, v)
+                            hi = max(hi, v)
+                            sm += v
+                            sq += v * v
+                        st[d, r, 0], st[d, r, 1], st[d, r, 2], st[d, r, 3] = lo, hi, sm, sq
