@@ -115,7 +115,7 @@ def test_fine_circles_are_the_band_limited_circle_and_its_error_is_bounded():
     omega = rng.uniform(0, 2 * np.pi, 5000)
     wts, idx = _stencils(omega, n_fine)
     vals = np.empty(omega.size)
-    stencil_values(omega.size, fine, wts, idx, vals)
+    stencil_values(omega.size, fine[:, None], wts, idx, vals[None])
     err = np.max(np.abs(vals - g(omega)))
     h = 2 * np.pi / n_fine
     bound = 4.9e-3 * (lmax * h) ** 6 * np.sum(np.hypot(a, b))  # sum over m of |c_m| + |c_-m| = hypot(a, b)

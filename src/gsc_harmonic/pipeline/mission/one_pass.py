@@ -52,24 +52,29 @@ _GROUP = 16
 
 
 def fine_circles(circles: NDArray[np.float64], lmax: NDArray[np.int64], factor: int = FINE_FACTOR,
-                 nthreads: int = 1) -> NDArray[np.float64]:
+                 nthreads: int = 1, out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """Circles (..., N) at ``factor`` N uniform phases, each band-limited at its ``lmax`` (broadcast on ``...``).
 
     Point i of the result is at omega = 2 pi (i - 2) / (factor N) for i = 0 ... factor N + 4: the grid
     wrapped by two points before and three after, the 6-point Lagrange stencil's reach
     (:func:`~.one_pass_kernels.lagrange_stencils`).  Modes |m| > lmax are dropped, as in
-    :func:`~.circle_resampling.circle_coefficients`.
+    :func:`~.circle_resampling.circle_coefficients` (lmax <= (N - 1) / 2, so the Nyquist mode of an
+    even N is never kept).  ``out`` (..., factor N + 5), any strides, is filled and returned if given.
     """
     circles = np.asarray(circles, dtype=np.float64)
     n = circles.shape[-1]
     m_fine = int(factor) * n
     axis = (circles.ndim - 1,)
+    lm = np.broadcast_to(np.asarray(lmax, dtype=np.int64), circles.shape[:-1])
+    if int(lm.max(initial=0)) > (n - 1) // 2:
+        raise ValueError(f"fine_circles: {n} phases cannot hold |m| <= {int(lm.max())}")
     spec = ducc0.fft.r2c(circles, axes=axis, forward=True, inorm=2, nthreads=int(nthreads))
-    lm = np.broadcast_to(np.asarray(lmax, dtype=np.int64)[..., None], spec.shape[:-1] + (1,))
-    padded = np.zeros(spec.shape[:-1] + (m_fine // 2 + 1,), dtype=np.complex128)
-    # |m| <= lmax only (lmax <= (N - 1) / 2: the Nyquist mode of an even N is never kept, so never doubled)
-    padded[..., :spec.shape[-1]] = np.where(np.arange(spec.shape[-1]) <= lm, spec, 0.0)
-    out = np.empty(circles.shape[:-1] + (m_fine + 5,))
+    padded = np.zeros(circles.shape[:-1] + (m_fine // 2 + 1,), dtype=np.complex128)
+    for top in np.unique(lm):  # |m| <= lmax only
+        sel = lm == top
+        padded[sel, :top + 1] = spec[sel, :top + 1]
+    if out is None:
+        out = np.empty(circles.shape[:-1] + (m_fine + 5,))
     ducc0.fft.c2r(padded, axes=axis, lastsize=m_fine, forward=False, inorm=0, out=out[..., 2:m_fine + 2],
                   nthreads=int(nthreads))
     out[..., :2] = out[..., m_fine:m_fine + 2]
@@ -110,17 +115,19 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
     stats[..., 0], stats[..., 1] = np.inf, -np.inf
     steps_c, steps_s = scan._half.steps
     step = 2.0 * math.pi / scan.samples_per_spin_float
+    n_fine = FINE_FACTOR * circles.shape[-1]
     numba.set_num_threads(max(1, min(int(nthreads), numba.config.NUMBA_NUM_THREADS)))
     for g0 in range(p0, p1, _GROUP):
         g1 = min(g0 + _GROUP, p1)
-        # (n_reg, n_det, g, N) -> (g, n_det, n_reg, 16 N + 5)
-        fine = fine_circles(circles[:, :, g0 - p0:g1 - p0].transpose(2, 1, 0, 3), lmax[None, None, :],
-                            nthreads=nthreads)
+        # (n_reg, n_det, g, N) -> (g, n_det, 16 N + 5, n_reg): the regions of one stencil side by side
+        fine = np.empty((g1 - g0, n_det, n_fine + 5, n_reg))
+        fine_circles(circles[:, :, g0 - p0:g1 - p0].transpose(2, 1, 0, 3), lmax[None, None, :], nthreads=nthreads,
+                     out=fine.transpose(0, 1, 3, 2))
         rows, abq, omega = _pieces(scan, plan, range(g0, g1))
         sizes = np.cumsum(rows[:, 2] - rows[:, 1])
         split = int(np.searchsorted(sizes, sizes[-1] / 2.0)) + 1 if sizes.size else 0
         bin_circle_pieces(rows, abq, min(split, rows.shape[0]), steps_c, steps_s, omega, step, fine,
-                          FINE_FACTOR * circles.shape[-1], int(plan.nside), bool(plan.polarized), acc, stats)
+                          n_fine, int(plan.nside), bool(plan.polarized), acc, stats)
     total = acc[0] + acc[1]  # lane order: the same bits on any number of threads
     hits = np.empty((n_det, plan.npix), dtype=np.int64)
     sums = np.empty((n_det, n_reg, plan.npix))

@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 __all__ = ["ATAN_COEFFS", "BLOCK", "atan2_fast", "ring_pixel", "ring_pixels", "lagrange_stencils", "stencil_values",
-           "bin_circle_pieces"]
+           "value_stats", "bin_circle_pieces"]
 
 _TAN_PI_8 = math.tan(math.pi / 8.0)
 
@@ -168,12 +168,42 @@ def lagrange_stencils(n, omega_first, d_omega, scale, n_fine, wts, idx) -> None:
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def stencil_values(n, fr, wts, idx, out) -> None:
-    """The circle fr (n_fine + 5,) at n samples: out[k] = sum_q wts[q, k] fr[idx[k] + q]."""
+def stencil_values(n, fd, wts, idx, out) -> None:
+    """Circles fd (n_fine + 5, R) at n samples: out[r, k] = sum_q wts[q, k] fd[idx[k] + q, r]."""
+    n_reg = fd.shape[1]
     for k in range(n):
         i = idx[k]
-        out[k] = (wts[0, k] * fr[i] + wts[1, k] * fr[i + 1] + wts[2, k] * fr[i + 2] + wts[3, k] * fr[i + 3]
-                  + wts[4, k] * fr[i + 4] + wts[5, k] * fr[i + 5])
+        w0, w1, w2, w3, w4, w5 = wts[0, k], wts[1, k], wts[2, k], wts[3, k], wts[4, k], wts[5, k]
+        for r in range(n_reg):
+            out[r, k] = (w0 * fd[i, r] + w1 * fd[i + 1, r] + w2 * fd[i + 2, r] + w3 * fd[i + 3, r]
+                         + w4 * fd[i + 4, r] + w5 * fd[i + 5, r])
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def value_stats(n, g, st) -> None:
+    """st (4,) = min, max, sum, sum of squares updated with g[:n], in four interleaved partial sums.
+
+    The partial sums (samples k = 0, 1, 2, 3 mod 4, added pairwise at the end) break the chains of
+    dependent additions, so the loop runs at the adders' throughput; the order is fixed, the bits too.
+    """
+    lo0 = lo1 = lo2 = lo3 = st[0]
+    hi0 = hi1 = hi2 = hi3 = st[1]
+    s0 = s1 = s2 = s3 = 0.0
+    q0 = q1 = q2 = q3 = 0.0
+    m = n - n % 4
+    for k in range(0, m, 4):
+        a0, a1, a2, a3 = g[k], g[k + 1], g[k + 2], g[k + 3]
+        lo0, lo1, lo2, lo3 = min(lo0, a0), min(lo1, a1), min(lo2, a2), min(lo3, a3)
+        hi0, hi1, hi2, hi3 = max(hi0, a0), max(hi1, a1), max(hi2, a2), max(hi3, a3)
+        s0, s1, s2, s3 = s0 + a0, s1 + a1, s2 + a2, s3 + a3
+        q0, q1, q2, q3 = q0 + a0 * a0, q1 + a1 * a1, q2 + a2 * a2, q3 + a3 * a3
+    for k in range(m, n):
+        a0 = g[k]
+        lo0, hi0, s0, q0 = min(lo0, a0), max(hi0, a0), s0 + a0, q0 + a0 * a0
+    st[0] = min(min(lo0, lo1), min(lo2, lo3))
+    st[1] = max(max(hi0, hi1), max(hi2, hi3))
+    st[2] += (s0 + s1) + (s2 + s3)
+    st[3] += (q0 + q1) + (q2 + q3)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -208,15 +238,16 @@ def bin_circle_pieces(pieces, piece_abq, lane_split, steps_c, steps_s, omega0, d
         Spin phase of each piece's first sample, radians in [0, 2 pi).
     d_omega : float
         Phase step 2 pi / nu between samples, radians.
-    fine : float64 (n_per, D, R, n_fine + 5)
-        Each period's circles on n_fine uniform phases, node i at index i + 2 (two before, three after, wrapped).
+    fine : float64 (n_per, D, n_fine + 5, R)
+        Each period's circles on n_fine uniform phases, node i at index i + 2 (two before, three after, wrapped),
+        the regions last (one stencil reads them together).
     acc : float64 (2, npix, K)
         Per lane and pixel: per detector d, at d (1 + R), hits then the R values summed; if ``polarized``, at
         D (1 + R): sum c, s, c^2, c s, s^2, then per region r sum g c, g s.
     stats : float64 (2, D, R, 4)
         Per lane: min, max, sum, sum of squares of each detector's and region's values.
     """
-    n_det, n_reg = piece_abq.shape[1], fine.shape[2]
+    n_det, n_reg = piece_abq.shape[1], fine.shape[3]
     pol0 = n_det * (1 + n_reg)
     scale = n_fine / (2.0 * math.pi)
     for lane in numba.prange(2):
@@ -244,9 +275,7 @@ def bin_circle_pieces(pieces, piece_abq, lane_split, steps_c, steps_s, omega0, d
                             if pole[k]:  # on a pole of the map frame: one of psi's arctangents is atan2(0, 0) = 0
                                 c2[k], s2[k] = _pole_cos_sin(steps_c[j_piece + b0 + k], steps_s[j_piece + b0 + k],
                                                              piece_abq[pc, d])
-                    fd = fine[per, d]
-                    for r in range(n_reg):
-                        stencil_values(n, fd[r], wts, idx, g[r])
+                    stencil_values(n, fine[per, d], wts, idx, g)
                     base = d * (1 + n_reg)
                     for k in range(n):
                         p = pix[k]
@@ -265,11 +294,4 @@ def bin_circle_pieces(pieces, piece_abq, lane_split, steps_c, steps_s, omega0, d
                                 a[p, pol0 + 5 + 2 * r] += g[r, k] * c
                                 a[p, pol0 + 6 + 2 * r] += g[r, k] * s
                     for r in range(n_reg):
-                        lo, hi, sm, sq = st[d, r, 0], st[d, r, 1], st[d, r, 2], st[d, r, 3]
-                        for k in range(n):
-                            v = g[r, k]
-                            lo = min(lo, v)
-                            hi = max(hi, v)
-                            sm += v
-                            sq += v * v
-                        st[d, r, 0], st[d, r, 1], st[d, r, 2], st[d, r, 3] = lo, hi, sm, sq
+                        value_stats(n, g[r], st[d, r])
