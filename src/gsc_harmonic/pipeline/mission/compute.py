@@ -87,7 +87,7 @@ class ChunkComputer:
         circles = held_circles(self.engine, self.pointing.scan, self.plan, c)
         t2 = time.perf_counter()
         lmax = np.array([int(s.lmax) for s in self.engine.settings], dtype=np.int64)
-        inc = one_pass_increment(self.plan, self.pointing.scan, circles, lmax, c, self.pointing.nthreads)
+        inc = one_pass_increment(self.plan, self.pointing.scan, circles, lmax, c, self.pointing.nthreads, self.workers)
         t3 = time.perf_counter()
         return Chunk(inc.sums, inc.hits, inc.stats, computed=self.plan.interpolated(c), sig=None, ptg=None, pix=None,
                      times=(0.0, t2 - t1, t3 - t2), pol_ata=inc.pol_ata, pol_atd=inc.pol_atd)

@@ -30,9 +30,9 @@ so the sums do not depend on the threads (``engine.nthreads``), as in
 from __future__ import annotations
 
 import math
+from concurrent.futures import Executor
 
 import ducc0
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -98,10 +98,11 @@ def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range):
 
 
 def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.float64], lmax: NDArray[np.int64],
-                       c: int, nthreads: int = 1) -> Increment:
+                       c: int, nthreads: int = 1, workers: Executor | None = None) -> Increment:
     """What chunk c adds to the running state, from its held circles (n_reg, n_det, n_per, N), K.
 
-    ``lmax`` (n_reg,): each region's band limit.  The same :class:`~.binning.Increment` as
+    ``lmax`` (n_reg,): each region's band limit.  ``nthreads``: the FFTs' threads; ``workers``: threads
+    for the two lanes of sums (the compiled pass releases the GIL); the bits depend on neither.  The same :class:`~.binning.Increment` as
     :func:`~.binning.bin_chunk` of the resampled time line (weight 1), to the resampling's accuracy.
     """
     n_reg, n_det, n_per, _ = circles.shape
@@ -116,7 +117,6 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
     steps_c, steps_s = scan._half.steps
     step = 2.0 * math.pi / scan.samples_per_spin_float
     n_fine = FINE_FACTOR * circles.shape[-1]
-    numba.set_num_threads(max(1, min(int(nthreads), numba.config.NUMBA_NUM_THREADS)))
     for g0 in range(p0, p1, _GROUP):
         g1 = min(g0 + _GROUP, p1)
         # (n_reg, n_det, g, N) -> (g, n_det, 16 N + 5, n_reg): the regions of one stencil side by side
@@ -125,9 +125,19 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
                      out=fine.transpose(0, 1, 3, 2))
         rows, abq, omega = _pieces(scan, plan, range(g0, g1))
         sizes = np.cumsum(rows[:, 2] - rows[:, 1])
-        split = int(np.searchsorted(sizes, sizes[-1] / 2.0)) + 1 if sizes.size else 0
-        bin_circle_pieces(rows, abq, min(split, rows.shape[0]), steps_c, steps_s, omega, step, fine,
-                          n_fine, int(plan.nside), bool(plan.polarized), acc, stats)
+        split = min(int(np.searchsorted(sizes, sizes[-1] / 2.0)) + 1, rows.shape[0])  # half the samples each
+        lanes = [(0, split), (split, rows.shape[0])]
+
+        def lane(i: int) -> None:
+            bin_circle_pieces(rows, abq, lanes[i][0], lanes[i][1], steps_c, steps_s, omega, step, fine, n_fine,
+                              int(plan.nside), bool(plan.polarized), acc[i], stats[i])
+
+        if workers is None:
+            for i in range(2):
+                lane(i)
+        else:
+            for fut in [workers.submit(lane, i) for i in range(2)]:
+                fut.result()
     total = acc[0] + acc[1]  # lane order: the same bits on any number of threads
     hits = np.empty((n_det, plan.npix), dtype=np.int64)
     sums = np.empty((n_det, n_reg, plan.npix))

@@ -217,10 +217,12 @@ def _pole_cos_sin(cj, sj, ab):
     return math.cos(2.0 * psi), math.sin(2.0 * psi)
 
 
-@numba.njit(cache=True, parallel=True, error_model="numpy")
-def bin_circle_pieces(pieces, piece_abq, lane_split, steps_c, steps_s, omega0, d_omega, fine, n_fine, nside,
-                      polarized, acc, stats) -> None:
-    """Pointing, pixel, cos/sin 2psi, resampled values and sums of the samples of time-line pieces, in two lanes.
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def bin_circle_pieces(pieces, piece_abq, lo_piece, hi_piece, steps_c, steps_s, omega0, d_omega, fine, n_fine, nside,
+                      polarized, a, st) -> None:
+    """Pointing, pixel, cos/sin 2psi, resampled values and sums of the samples of pieces lo_piece ... hi_piece - 1.
+
+    Releases the GIL: the caller sums its lanes (disjoint ``a``, ``st``) on threads of its own.
 
     Parameters
     ----------
@@ -229,9 +231,8 @@ def bin_circle_pieces(pieces, piece_abq, lane_split, steps_c, steps_s, omega0, d
         (B the piece's grid start, the index of its first sample into ``steps_*``).
     piece_abq : float64 (P, D, 2, 4)
         The detectors' quaternions (A', B') of each piece: q_k = steps_c[j] A' + steps_s[j] B'.
-    lane_split : int
-        Pieces [0, lane_split) are summed in lane 0, the rest in lane 1 (fixed: the bits do not depend
-        on the threads).
+    lo_piece, hi_piece : int
+        The pieces to sum.
     steps_c, steps_s : float64 (PIECE,)
         cos, sin of j pi / nu.
     omega0 : float64 (P,)
@@ -241,57 +242,52 @@ def bin_circle_pieces(pieces, piece_abq, lane_split, steps_c, steps_s, omega0, d
     fine : float64 (n_per, D, n_fine + 5, R)
         Each period's circles on n_fine uniform phases, node i at index i + 2 (two before, three after, wrapped),
         the regions last (one stencil reads them together).
-    acc : float64 (2, npix, K)
-        Per lane and pixel: per detector d, at d (1 + R), hits then the R values summed; if ``polarized``, at
-        D (1 + R): sum c, s, c^2, c s, s^2, then per region r sum g c, g s.
-    stats : float64 (2, D, R, 4)
-        Per lane: min, max, sum, sum of squares of each detector's and region's values.
+    a : float64 (npix, K)
+        Per pixel: per detector d, at d (1 + R), hits then the R values summed; if ``polarized``, at
+        D (1 + R): sum c, s, c^2, c s, s^2, then per region r sum g c, g s.  Added to.
+    st : float64 (D, R, 4)
+        Min, max, sum, sum of squares of each detector's and region's values.  Updated.
     """
     n_det, n_reg = piece_abq.shape[1], fine.shape[3]
     pol0 = n_det * (1 + n_reg)
     scale = n_fine / (2.0 * math.pi)
-    for lane in numba.prange(2):
-        lo_piece = 0 if lane == 0 else lane_split
-        hi_piece = lane_split if lane == 0 else pieces.shape[0]
-        wts = np.empty((6, BLOCK))
-        idx = np.empty(BLOCK, dtype=np.int64)
-        pix = np.empty(BLOCK, dtype=np.int64)
-        c2 = np.empty(BLOCK)
-        s2 = np.empty(BLOCK)
-        pole = np.empty(BLOCK, dtype=np.bool_)
-        g = np.empty((n_reg, BLOCK))
-        st = stats[lane]
-        a = acc[lane]
-        for pc in range(lo_piece, hi_piece):
-            per, j_piece = pieces[pc, 0], pieces[pc, 3]
-            n_piece = pieces[pc, 2] - pieces[pc, 1]
-            for b0 in range(0, n_piece, BLOCK):
-                n = min(BLOCK, n_piece - b0)
-                lagrange_stencils(n, omega0[pc] + b0 * d_omega, d_omega, scale, n_fine, wts, idx)
-                for d in range(n_det):
-                    _block_pointing(n, j_piece + b0, steps_c, steps_s, piece_abq[pc, d], nside, pix, c2, s2, pole)
-                    if polarized:
-                        for k in range(n):
-                            if pole[k]:  # on a pole of the map frame: one of psi's arctangents is atan2(0, 0) = 0
-                                c2[k], s2[k] = _pole_cos_sin(steps_c[j_piece + b0 + k], steps_s[j_piece + b0 + k],
-                                                             piece_abq[pc, d])
-                    stencil_values(n, fine[per, d], wts, idx, g)
-                    base = d * (1 + n_reg)
+    wts = np.empty((6, BLOCK))
+    idx = np.empty(BLOCK, dtype=np.int64)
+    pix = np.empty(BLOCK, dtype=np.int64)
+    c2 = np.empty(BLOCK)
+    s2 = np.empty(BLOCK)
+    pole = np.empty(BLOCK, dtype=np.bool_)
+    g = np.empty((n_reg, BLOCK))
+    for pc in range(lo_piece, hi_piece):
+        per, j_piece = pieces[pc, 0], pieces[pc, 3]
+        n_piece = pieces[pc, 2] - pieces[pc, 1]
+        for b0 in range(0, n_piece, BLOCK):
+            n = min(BLOCK, n_piece - b0)
+            lagrange_stencils(n, omega0[pc] + b0 * d_omega, d_omega, scale, n_fine, wts, idx)
+            for d in range(n_det):
+                _block_pointing(n, j_piece + b0, steps_c, steps_s, piece_abq[pc, d], nside, pix, c2, s2, pole)
+                if polarized:
                     for k in range(n):
-                        p = pix[k]
-                        a[p, base] += 1.0
-                        for r in range(n_reg):
-                            a[p, base + 1 + r] += g[r, k]
-                    if polarized:
-                        for k in range(n):
-                            p, c, s = pix[k], c2[k], s2[k]
-                            a[p, pol0] += c
-                            a[p, pol0 + 1] += s
-                            a[p, pol0 + 2] += c * c
-                            a[p, pol0 + 3] += c * s
-                            a[p, pol0 + 4] += s * s
-                            for r in range(n_reg):
-                                a[p, pol0 + 5 + 2 * r] += g[r, k] * c
-                                a[p, pol0 + 6 + 2 * r] += g[r, k] * s
+                        if pole[k]:  # on a pole of the map frame: one of psi's arctangents is atan2(0, 0) = 0
+                            c2[k], s2[k] = _pole_cos_sin(steps_c[j_piece + b0 + k], steps_s[j_piece + b0 + k],
+                                                         piece_abq[pc, d])
+                stencil_values(n, fine[per, d], wts, idx, g)
+                base = d * (1 + n_reg)
+                for k in range(n):
+                    p = pix[k]
+                    a[p, base] += 1.0
                     for r in range(n_reg):
-                        value_stats(n, g[r], st[d, r])
+                        a[p, base + 1 + r] += g[r, k]
+                if polarized:
+                    for k in range(n):
+                        p, c, s = pix[k], c2[k], s2[k]
+                        a[p, pol0] += c
+                        a[p, pol0 + 1] += s
+                        a[p, pol0 + 2] += c * c
+                        a[p, pol0 + 3] += c * s
+                        a[p, pol0 + 4] += s * s
+                        for r in range(n_reg):
+                            a[p, pol0 + 5 + 2 * r] += g[r, k] * c
+                            a[p, pol0 + 6 + 2 * r] += g[r, k] * s
+                for r in range(n_reg):
+                    value_stats(n, g[r], st[d, r])
