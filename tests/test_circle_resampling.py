@@ -225,10 +225,15 @@ def test_resampled_circles_equal_the_brute_force_time_line(engine, tmp_path, sca
     _assert_within_target(tmp_path / "circles.h5", tmp_path / "brute.h5", scan, circ.regions)
     _assert_same_pointing_and_hits(tmp_path / "circles.h5", tmp_path / "brute.h5", circ, brute, scan)
     _assert_maps_within_target(circ, brute)  # the same samples binned, values within the target
-    # maps only: with repeating phases each period's first repeat alone is computed and binned, 2 times
+    # maps only: with repeating phases each period's first repeat alone is computed and binned, 2 times;
+    # with phases that never repeat, the one-pass stage (tests/test_one_pass.py) reads the circles its own way
     compact = _run(engine, tmp_path / "compact.h5", scan, reuse=True, write=False)
     _assert_maps_within_target(compact, brute)
-    np.testing.assert_allclose(compact.state.stats, circ.state.stats, rtol=1e-12, atol=0)
+    if repeat is not None:
+        np.testing.assert_allclose(compact.state.stats, circ.state.stats, rtol=1e-12, atol=0)
+    else:
+        peak = np.max(np.abs(circ.state.stats[..., :2]))
+        np.testing.assert_allclose(compact.state.stats[..., :2], circ.state.stats[..., :2], rtol=0, atol=TARGET * peak)
 
 
 def test_polarized_resampled_circles_equal_the_brute_force(pol_engine, tmp_path):

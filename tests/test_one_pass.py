@@ -17,8 +17,15 @@ from gsc_harmonic.config import MissionConfig
 from gsc_harmonic.pipeline.mission import ChunkPlan, stream_mission
 from gsc_harmonic.pipeline.mission.circle_resampling import NUFFT_METHOD, ONE_PASS_METHOD
 from gsc_harmonic.pipeline.mission.one_pass import FINE_FACTOR, fine_circles
-from gsc_harmonic.pipeline.mission.one_pass_kernels import atan2_fast, lagrange_stencils, ring_pixels, stencil_values
+from gsc_harmonic.pipeline.mission.one_pass_kernels import (
+    _pole_cos_sin,
+    atan2_fast,
+    lagrange_stencils,
+    ring_pixels,
+    stencil_values,
+)
 from gsc_harmonic.scan.planck import PlanckScan
+from gsc_harmonic.scan.quaternions import quaternion_to_pointing
 
 from test_circle_resampling import IRREGULAR, LFI30, NSIDE, TARGET, UNALIGNED, engine, pol_engine  # noqa: F401
 
@@ -180,3 +187,14 @@ def test_one_pass_polarized_equals_the_brute_force_and_not_the_threads(pol_engin
     # two fixed lanes: the same bits on one thread as on two
     for name in ("sums", "hits", "stats", "pol_ata", "pol_atd"):
         np.testing.assert_array_equal(getattr(single.state, name), getattr(one.state, name))
+
+
+def test_psi_on_a_pole_of_the_map_frame_is_quaternion_to_pointing_s():
+    # x = y = 0 (theta = 0) and w = z = 0 (theta = pi): psi from the one arctangent that is not atan2(0, 0)
+    for q in ([math.cos(0.3), 0.0, 0.0, math.sin(0.3)], [0.0, math.sin(1.1), math.cos(1.1), 0.0],
+              [-math.cos(2.0), 0.0, 0.0, math.sin(2.0)]):
+        q = np.array(q)
+        ab = np.stack([q, np.zeros(4)])  # q = 1 * A + 0 * B
+        c, s = _pole_cos_sin(1.0, 0.0, ab)
+        psi = quaternion_to_pointing(*q[:, None])[0, 2]
+        assert abs(c - math.cos(2 * psi)) <= 4 * ULP and abs(s - math.sin(2 * psi)) <= 4 * ULP

@@ -36,7 +36,7 @@ import ducc0
 import numpy as np
 from numpy.typing import NDArray
 
-from ...scan.phase_pieces import PIECE, pieces as piece_grid
+from ...scan.phase_pieces import pieces as piece_grid
 from ...scan.planck import PlanckScan
 from .binning import Increment
 from .chunking import ChunkPlan
