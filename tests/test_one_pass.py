@@ -16,14 +16,16 @@ import pytest
 from gsc_harmonic.config import MissionConfig
 from gsc_harmonic.pipeline.mission import ChunkPlan, stream_mission
 from gsc_harmonic.pipeline.mission.circle_resampling import NUFFT_METHOD, ONE_PASS_METHOD
-from gsc_harmonic.pipeline.mission.one_pass import FINE_FACTOR, fine_circles
+from gsc_harmonic.pipeline.mission.one_pass import FINE_FACTOR, _pieces, fine_circles
 from gsc_harmonic.pipeline.mission.one_pass_kernels import (
     _pole_cos_sin,
     atan2_fast,
     lagrange_stencils,
     ring_pixels,
     stencil_values,
+    value_stats,
 )
+from gsc_harmonic.scan.phase_pieces import PIECE
 from gsc_harmonic.scan.planck import PlanckScan
 from gsc_harmonic.scan.quaternions import quaternion_to_pointing
 
@@ -189,6 +191,17 @@ def test_one_pass_polarized_equals_the_brute_force_and_not_the_threads(pol_engin
         np.testing.assert_array_equal(getattr(single.state, name), getattr(one.state, name))
 
 
+@pytest.mark.parametrize("n", [0, 1, 3, 4, 7, 256])
+def test_value_stats_are_min_max_sum_and_sum_of_squares(n):
+    g = np.random.default_rng(n).normal(size=n) + 0.5
+    st = np.array([np.inf, -np.inf, 2.0, 3.0])  # a running state: min and max compared, sums added to
+    value_stats(n, g, st)
+    ref = [min(np.inf, *g) if n else np.inf, max(-np.inf, *g) if n else -np.inf, 2.0 + g.sum(), 3.0 + (g * g).sum()]
+    # min and max exactly; the sums in another order than numpy's pairwise one: a few ulp of the total
+    assert st[0] == ref[0] and st[1] == ref[1]
+    np.testing.assert_allclose(st[2:], ref[2:], rtol=1e-14, atol=0)
+
+
 def test_psi_on_a_pole_of_the_map_frame_is_quaternion_to_pointing_s():
     # x = y = 0 (theta = 0) and w = z = 0 (theta = pi): psi from the one arctangent that is not atan2(0, 0)
     for q in ([math.cos(0.3), 0.0, 0.0, math.sin(0.3)], [0.0, math.sin(1.1), math.cos(1.1), 0.0],
@@ -198,3 +211,20 @@ def test_psi_on_a_pole_of_the_map_frame_is_quaternion_to_pointing_s():
         c, s = _pole_cos_sin(1.0, 0.0, ab)
         psi = quaternion_to_pointing(*q[:, None])[0, 2]
         assert abs(c - math.cos(2 * psi)) <= 4 * ULP and abs(s - math.sin(2 * psi)) <= 4 * ULP
+
+
+def test_pieces_give_the_time_lines_pointing_deep_into_a_mission():
+    # 32.5123 Hz: pieces of 2**14 samples start at non-zero phases; periods 20 and 21 are ~2.3e6 samples in
+    scan = PlanckScan(sample_rate=32.5123, mission_duration=2 * 86400.0, detectors=LFI30[:2])
+    plan = ChunkPlan.from_scan(scan, MissionConfig(write_tod=False), NSIDE, lmax=24)
+    rows, abq, omega = _pieces(scan, plan, range(20, 22))
+    steps_c, steps_s = scan._half.steps
+    assert rows[0, 1] == plan.first[20] and rows[-1, 2] == plan.first[22] and np.all(rows[1:, 1] == rows[:-1, 2])
+    np.testing.assert_array_equal(omega, scan.spin_phase(rows[:, 1]))
+    for (i, lo, hi, j0), ab in zip(rows, abq):
+        assert 0 <= j0 < PIECE and i == (0 if lo < plan.first[21] else 1)
+        j = j0 + np.arange(hi - lo)
+        for d, det in enumerate(scan.detectors):
+            q = [steps_c[j] * ab[d, 0, c] + steps_s[j] * ab[d, 1, c] for c in range(4)]
+            # the time line's own arithmetic (HalfPhase.fill_piece): the same bits
+            np.testing.assert_array_equal(quaternion_to_pointing(*q), scan.pointing(int(lo), int(hi), det))
