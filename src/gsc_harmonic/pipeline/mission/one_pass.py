@@ -52,14 +52,17 @@ _GROUP = 16
 
 
 def fine_circles(circles: NDArray[np.float64], lmax: NDArray[np.int64], factor: int = FINE_FACTOR,
-                 nthreads: int = 1, out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+                 nthreads: int = 1, out: NDArray[np.float64] | None = None,
+                 work: NDArray[np.complex128] | None = None) -> NDArray[np.float64]:
     """Circles (..., N) at ``factor`` N uniform phases, each band-limited at its ``lmax`` (broadcast on ``...``).
 
     Point i of the result is at omega = 2 pi (i - 2) / (factor N) for i = 0 ... factor N + 4: the grid
     wrapped by two points before and three after, the 6-point Lagrange stencil's reach
     (:func:`~.one_pass_kernels.lagrange_stencils`).  Modes |m| > lmax are dropped, as in
     :func:`~.circle_resampling.circle_coefficients` (lmax <= (N - 1) / 2, so the Nyquist mode of an
-    even N is never kept).  ``out`` (..., factor N + 5), any strides, is filled and returned if given.
+    even N is never kept).  ``out`` (..., factor N + 5), any strides, is filled and returned if given;
+    ``work`` (..., factor N / 2 + 1), complex, zero beyond each row's lmax, holds the padded spectrum (kept
+    by a caller that transforms many batches: only modes <= lmax are written, so its zeros stay).
     """
     circles = np.asarray(circles, dtype=np.float64)
     n = circles.shape[-1]
@@ -69,7 +72,7 @@ def fine_circles(circles: NDArray[np.float64], lmax: NDArray[np.int64], factor: 
     if int(lm.max(initial=0)) > (n - 1) // 2:
         raise ValueError(f"fine_circles: {n} phases cannot hold |m| <= {int(lm.max())}")
     spec = ducc0.fft.r2c(circles, axes=axis, forward=True, inorm=2, nthreads=int(nthreads))
-    padded = np.zeros(circles.shape[:-1] + (m_fine // 2 + 1,), dtype=np.complex128)
+    padded = np.zeros(circles.shape[:-1] + (m_fine // 2 + 1,), dtype=np.complex128) if work is None else work
     for top in np.unique(lm):  # |m| <= lmax only
         sel = lm == top
         padded[sel, :top + 1] = spec[sel, :top + 1]
@@ -117,12 +120,14 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
     steps_c, steps_s = scan._half.steps
     step = 2.0 * math.pi / scan.samples_per_spin_float
     n_fine = FINE_FACTOR * circles.shape[-1]
+    # (n_reg, n_det, g, N) -> (g, n_det, 16 N + 5, n_reg): the regions of one stencil side by side
+    fine_all = np.empty((_GROUP, n_det, n_fine + 5, n_reg))
+    work = np.zeros((_GROUP, n_det, n_reg, n_fine // 2 + 1), dtype=np.complex128)
     for g0 in range(p0, p1, _GROUP):
         g1 = min(g0 + _GROUP, p1)
-        # (n_reg, n_det, g, N) -> (g, n_det, 16 N + 5, n_reg): the regions of one stencil side by side
-        fine = np.empty((g1 - g0, n_det, n_fine + 5, n_reg))
+        fine = fine_all[:g1 - g0]
         fine_circles(circles[:, :, g0 - p0:g1 - p0].transpose(2, 1, 0, 3), lmax[None, None, :], nthreads=nthreads,
-                     out=fine.transpose(0, 1, 3, 2))
+                     out=fine.transpose(0, 1, 3, 2), work=work[:g1 - g0])
         rows, abq, omega = _pieces(scan, plan, range(g0, g1))
         sizes = np.cumsum(rows[:, 2] - rows[:, 1])
         split = min(int(np.searchsorted(sizes, sizes[-1] / 2.0)) + 1, rows.shape[0])  # half the samples each
