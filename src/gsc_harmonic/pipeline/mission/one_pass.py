@@ -5,8 +5,8 @@ spins), and neither TOD nor pointing is written, the time line itself is never n
 pixel, cos 2psi, sin 2psi and resampled value go straight into the sums.  This module does it in one
 compiled pass (:func:`~.one_pass_kernels.bin_circle_pieces`, numba), instead of the pointing,
 interpolate and bin stages' arrays (every sample's pointing, pixel and value written to memory and
-read back, ~120 ns per sample on the project's 2-core machine against ~30 here:
-``validate/benchmark_resampled_circles.py``, docs/mission.md).
+read back: 118 ns per sample on the project's 2-core machine before, 25-26 with this pass, both
+measured by ``validate/benchmark_resampled_circles.py`` at 60 days; docs/mission.md).
 
 **Values.**  Each period's held circle (:func:`~.interpolate.held_circles`, N = ``n_phase`` phases,
 band limit lmax_r per region) is brought to a grid of :data:`FINE_FACTOR` N phases by zero-padded FFT
@@ -23,9 +23,9 @@ steps and products); pixel and cos/sin 2psi come from q directly (:mod:`.one_pas
 same angles as the brute force's to rounding, the same pixel wherever a sample is not within ~1e-15
 of a pixel boundary (tests compare the hits exactly).
 
-**Bits.**  The pieces are dealt to two fixed lanes, each summed on its own and added in lane order,
-so the sums do not depend on the threads (``engine.nthreads``), as in
-:func:`gsc_harmonic.maps.pol_binning.bin_pol_streams`.
+**Bits.**  The pieces are dealt to two fixed lanes (half the samples each), each summed on its own (on
+the mission's worker threads: the kernel releases the GIL) and added in lane order, so the sums do not
+depend on the threads (``engine.nthreads``), as in :func:`gsc_harmonic.maps.pol_binning.bin_pol_streams`.
 """
 from __future__ import annotations
 

@@ -3,17 +3,20 @@
 Scalar arithmetic only; :mod:`.one_pass` prepares their inputs and reads their sums.  Every
 convention is the project's: the quaternion q = (w, x, y, z) of a pointing (theta, phi, psi) is
 that of :mod:`gsc_harmonic.scan.quaternions` (R = R_z(phi) R_y(theta) R_z(psi)), with
+(docs/conventions.md, "Fast pointing")
 
 * cos theta = (w^2 + z^2 - x^2 - y^2) / |q|^2;
 * e^{i phi} proportional to (w + i z)(y - i x), since phi = atan2(z, w) - atan2(x, y);
 * e^{i psi} proportional to (w + i z)(y + i x), since psi = atan2(z, w) + atan2(x, y),
 
 so cos 2psi and sin 2psi need no trigonometric function, and phi one arctangent
-(:func:`atan2_fast`).  The pixel is HEALPix RING's (Gorski et al. 2005, eqs. 4-10 of the
-pixelisation), checked against ``healpy.ang2pix`` in ``tests/test_one_pass.py``.  An arctangent
-2.2e-16 from the exact one could move a sample lying within ~1e-15 of a pixel boundary; where an
-edge coordinate falls within :data:`EDGE_GUARD` of a whole number the pixel is recomputed with
-``math.atan2`` (libm), so the pixel is that of the exact angle.
+(:func:`atan2_fast`).  The pixel is HEALPix RING's (Gorski et al. 2005, ApJ 622, 759), checked
+against ``healpy.ang2pix`` in ``tests/test_one_pass.py``: the same except where the angles' rounding
+(~1e-15 rad, for healpy's arithmetic as for this one) falls on a pixel edge.
+
+The per-sample functions are branch-free so that their loops vectorise, and every kernel is compiled
+with ``error_model="numpy"``: Python's model checks each division for a zero divisor, a branch that
+stops the vectoriser (measured: 41 against 3.8 ns per sample for the pixel's arithmetic).
 """
 from __future__ import annotations
 
