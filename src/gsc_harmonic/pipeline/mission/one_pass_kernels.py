@@ -16,7 +16,7 @@ against ``healpy.ang2pix`` in ``tests/test_one_pass.py``: the same except where 
 
 The per-sample functions are branch-free so that their loops vectorise, and every kernel is compiled
 with ``error_model="numpy"``: Python's model checks each division for a zero divisor, a branch that
-stops the vectoriser (measured: 41 against 3.8 ns per sample for the pixel's arithmetic).
+stops the vectoriser (measured on the arithmetic of phi: 41 against 3.8 ns per sample).
 """
 from __future__ import annotations
 
