@@ -217,10 +217,14 @@ def test_pieces_give_the_time_lines_pointing_deep_into_a_mission():
     # 32.5123 Hz: pieces of 2**14 samples start at non-zero phases; periods 20 and 21 are ~2.3e6 samples in
     scan = PlanckScan(sample_rate=32.5123, mission_duration=2 * 86400.0, detectors=LFI30[:2])
     plan = ChunkPlan.from_scan(scan, MissionConfig(write_tod=False), NSIDE, lmax=24)
-    rows, abq, omega = _pieces(scan, plan, range(20, 22))
+    rows, abq, omega, bounds = _pieces(scan, plan, range(20, 22), 8)
     steps_c, steps_s = scan._half.steps
     assert rows[0, 1] == plan.first[20] and rows[-1, 2] == plan.first[22] and np.all(rows[1:, 1] == rows[:-1, 2])
     np.testing.assert_array_equal(omega, scan.spin_phase(rows[:, 1]))
+    # eight lanes of equal samples, to one sample
+    n = plan.first[22] - plan.first[20]
+    shares = [int(np.sum(rows[a:b, 2] - rows[a:b, 1])) for a, b in zip(bounds[:-1], bounds[1:])]
+    assert len(shares) == 8 and sum(shares) == n and max(shares) - min(shares) <= 1
     for (i, lo, hi, j0), ab in zip(rows, abq):
         assert 0 <= j0 < PIECE and i == (0 if lo < plan.first[21] else 1)
         j = j0 + np.arange(hi - lo)

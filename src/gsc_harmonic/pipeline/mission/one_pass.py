@@ -23,9 +23,10 @@ steps and products); pixel and cos/sin 2psi come from q directly (:mod:`.one_pas
 same angles as the brute force's to rounding, the same pixel wherever a sample is not within ~1e-15
 of a pixel boundary (tests compare the hits exactly).
 
-**Bits.**  The pieces are dealt to two fixed lanes (half the samples each), each summed on its own (on
-the mission's worker threads: the kernel releases the GIL) and added in lane order, so the sums do not
-depend on the threads (``engine.nthreads``), as in :func:`gsc_harmonic.maps.pol_binning.bin_pol_streams`.
+**Bits.**  The pieces are dealt to fixed lanes (:func:`n_lanes`: 2 to 8, equal shares of the samples),
+each summed on its own (on the mission's worker threads, which take the lanes as they come free: the
+kernel releases the GIL) and added in lane order, so the sums do not depend on the threads
+(``engine.nthreads``), as in :func:`gsc_harmonic.maps.pol_binning.bin_pol_streams`.
 """
 from __future__ import annotations
 
@@ -43,10 +44,15 @@ from .chunking import ChunkPlan
 from .circle_resampling import ONE_PASS_METHOD
 from .one_pass_kernels import bin_circle_pieces
 
-__all__ = ["FINE_FACTOR", "ONE_PASS_METHOD", "fine_circles", "one_pass_increment"]
+__all__ = ["FINE_FACTOR", "LANE_BYTES", "MAX_LANES", "ONE_PASS_METHOD", "fine_circles", "n_lanes",
+           "one_pass_increment"]
 
 #: the fine phase grid has FINE_FACTOR times the circle's N phases
 FINE_FACTOR = 16
+#: most lanes of sums of a chunk (:func:`n_lanes`)
+MAX_LANES = 8
+#: at most this many bytes of lanes (one lane = 8 npix K bytes: 1.9 MB at nside 32, two detectors, three regions)
+LANE_BYTES = 64 << 20
 #: periods whose fine circles are held at once (bounds the grid's memory: 16 x 2 x 3 x 12288 x 8 B = 9 MiB)
 _GROUP = 16
 
@@ -85,19 +91,48 @@ def fine_circles(circles: NDArray[np.float64], lmax: NDArray[np.int64], factor: 
     return out
 
 
-def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range):
-    """Pieces (index into ``periods``, lo, hi, lo - B), their (A', B') per detector, and each one's first phase."""
+def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range, n_lane: int = 1):
+    """The pieces of ``periods`` cut into ``n_lane`` equal shares of samples: rows, (A', B'), phases, lane bounds.
+
+    Rows are (index into ``periods``, lo, hi, lo - B) of the samples lo <= k < hi of one grid piece
+    starting at B (:func:`~gsc_harmonic.scan.phase_pieces.pieces`), with the detectors' (A', B') of
+    :meth:`~gsc_harmonic.scan.phase_pieces.HalfPhase.fill_piece` and the spin phase of sample lo.  A piece
+    that a lane boundary (sample k0 + round(i n / n_lane)) falls in is cut there into two rows with the
+    same B and (A', B'), so the pointing keeps its bits; lane i is rows bounds[i] <= row < bounds[i + 1].
+    """
     half = scan._half
-    rows, abq, omega = [], [], []
+    rows, abq = [], []
     ab = [scan.period_quaternions(np.asarray(periods), d) for d in plan.detectors]
+    k0, k1 = int(plan.first[periods.start]), int(plan.first[periods.stop])
+    cuts = [k0 + int(round(i * (k1 - k0) / n_lane)) for i in range(1, n_lane)]
+    bounds = [0]
     for i, p in enumerate(periods):
         for lo, hi in piece_grid(int(plan.first[p]), int(plan.first[p + 1])):
             start, ch, sh = half.piece_start(lo, hi)
+            quats = [(ch * a[i] + sh * b[i], ch * b[i] - sh * a[i]) for a, b in ab]  # HalfPhase.fill_piece's
+            while len(bounds) < n_lane and lo <= cuts[len(bounds) - 1] < hi:
+                cut = cuts[len(bounds) - 1]
+                if cut > lo:
+                    rows.append((i, lo, cut, lo - start))
+                    abq.append(quats)
+                    lo = cut
+                bounds.append(len(rows))
             rows.append((i, lo, hi, lo - start))
-            abq.append([(ch * a[i] + sh * b[i], ch * b[i] - sh * a[i]) for a, b in ab])  # HalfPhase.fill_piece's
-            omega.append(lo)
-    return (np.asarray(rows, dtype=np.int64).reshape(-1, 4), np.asarray(abq, dtype=np.float64),
-            scan.spin_phase(np.asarray(omega, dtype=np.int64)))
+            abq.append(quats)
+    while len(bounds) < n_lane:  # boundaries at the very end (fewer samples than lanes)
+        bounds.append(len(rows))
+    bounds.append(len(rows))
+    rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
+    return rows, np.asarray(abq, dtype=np.float64), scan.spin_phase(rows[:, 1]), np.asarray(bounds, dtype=np.int64)
+
+
+def n_lanes(npix: int, k_cols: int) -> int:
+    """Lanes of sums of a one-pass mission: up to :data:`MAX_LANES`, together at most :data:`LANE_BYTES`, at least 2.
+
+    More lanes than threads let the threads share the work as they come free (a thread held up by the
+    machine no longer holds up the chunk); the count depends on the maps' size only, never on the threads.
+    """
+    return int(max(2, min(MAX_LANES, LANE_BYTES // (8 * int(npix) * int(k_cols)))))
 
 
 def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.float64], lmax: NDArray[np.int64],
@@ -105,8 +140,9 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
     """What chunk c adds to the running state, from its held circles (n_reg, n_det, n_per, N), K.
 
     ``lmax`` (n_reg,): each region's band limit.  ``nthreads``: the FFTs' threads; ``workers``: threads
-    for the two lanes of sums (the compiled pass releases the GIL); the bits depend on neither.  The same :class:`~.binning.Increment` as
-    :func:`~.binning.bin_chunk` of the resampled time line (weight 1), to the resampling's accuracy.
+    for the lanes of sums (:func:`n_lanes`; the compiled pass releases the GIL).  The bits depend on neither.
+    The same :class:`~.binning.Increment` as :func:`~.binning.bin_chunk` of the resampled time line
+    (weight 1), to the resampling's accuracy.
     """
     n_reg, n_det, n_per, _ = circles.shape
     p0, p1 = plan.periods(c)
@@ -114,8 +150,9 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
         raise ValueError(f"one_pass_increment: circles {circles.shape} do not match chunk {c} "
                          f"({plan.n_det} detectors, {p1 - p0} periods)")
     k_cols = n_det * (1 + n_reg) + (5 + 2 * n_reg if plan.polarized else 0)
-    acc = np.zeros((2, plan.npix, k_cols))
-    stats = np.zeros((2, n_det, n_reg, 4))
+    n_lane = n_lanes(plan.npix, k_cols)
+    acc = np.zeros((n_lane, plan.npix, k_cols))
+    stats = np.zeros((n_lane, n_det, n_reg, 4))
     stats[..., 0], stats[..., 1] = np.inf, -np.inf
     steps_c, steps_s = scan._half.steps
     step = 2.0 * math.pi / scan.samples_per_spin_float
@@ -128,22 +165,21 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
         fine = fine_all[:g1 - g0]
         fine_circles(circles[:, :, g0 - p0:g1 - p0].transpose(2, 1, 0, 3), lmax[None, None, :], nthreads=nthreads,
                      out=fine.transpose(0, 1, 3, 2), work=work[:g1 - g0])
-        rows, abq, omega = _pieces(scan, plan, range(g0, g1))
-        sizes = np.cumsum(rows[:, 2] - rows[:, 1])
-        split = min(int(np.searchsorted(sizes, sizes[-1] / 2.0)) + 1, rows.shape[0])  # half the samples each
-        lanes = [(0, split), (split, rows.shape[0])]
+        rows, abq, omega, bounds = _pieces(scan, plan, range(g0, g1), n_lane)
 
         def lane(i: int) -> None:
-            bin_circle_pieces(rows, abq, lanes[i][0], lanes[i][1], steps_c, steps_s, omega, step, fine, n_fine,
-                              int(plan.nside), bool(plan.polarized), acc[i], stats[i])
+            bin_circle_pieces(rows, abq, int(bounds[i]), int(bounds[i + 1]), steps_c, steps_s, omega, step, fine,
+                              n_fine, int(plan.nside), bool(plan.polarized), acc[i], stats[i])
 
         if workers is None:
-            for i in range(2):
+            for i in range(n_lane):
                 lane(i)
         else:
-            for fut in [workers.submit(lane, i) for i in range(2)]:
+            for fut in [workers.submit(lane, i) for i in range(n_lane)]:
                 fut.result()
-    total = acc[0] + acc[1]  # lane order: the same bits on any number of threads
+    total = acc[0].copy()
+    for part in acc[1:]:  # in lane order: the same bits on any number of threads
+        total += part
     hits = np.empty((n_det, plan.npix), dtype=np.int64)
     sums = np.empty((n_det, n_reg, plan.npix))
     for d in range(n_det):
@@ -153,7 +189,9 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
     out_stats = np.empty((n_det, n_reg, 4))
     out_stats[..., 0] = stats[..., 0].min(0)
     out_stats[..., 1] = stats[..., 1].max(0)
-    out_stats[..., 2:] = stats[0, ..., 2:] + stats[1, ..., 2:]
+    out_stats[..., 2:] = stats[0, ..., 2:]
+    for part in stats[1:]:
+        out_stats[..., 2:] += part[..., 2:]
     if not plan.polarized:
         return Increment(sums, hits, out_stats)
     pol0 = n_det * (1 + n_reg)
