@@ -272,3 +272,52 @@ def test_blk_quadrature_is_each_regions_node_count(pattern, per_node):
         st = [HarmonicSettings(lmax=e.lmax, kmax=e.kmax, epsilon=1e-5)]
         assert run_memory(cfg, st, regions=[r]).parts["pattern quadrature"]["pattern quadrature"] == want, r.name
     assert max(e.lmax for e in cfg.region_engines()) > 359  # pi / (2 (lmax + 1)) < 0.25 deg for some region
+
+
+class _UnpolarizedPattern:
+    """A gridded pattern seen as intensity only: every attribute its own but ``polarized``."""
+
+    polarized = False
+
+    def __init__(self, pattern):
+        self._pattern = pattern
+
+    def __getattr__(self, name):
+        return getattr(self._pattern, name)
+
+
+def test_blk_quadrature_counts_stokes_only_for_a_polarized_region_of_a_polarized_sky():
+    # a polarized sky (galaxy30_pol): the reference (polarized, gridded) regions' b_lk quadrature holds
+    # Q, U too, 144 B per node; the same grid read as intensity only, 112 B per node (its b_lk have no Q, U)
+    from dataclasses import replace
+
+    from gsc_harmonic.convolve.harmonic import HarmonicSettings
+
+    cfg = _cfg("scan.n_spin=6", "scan.n_samples=12", 'beam.pattern="reference"', 'sky.source="galaxy30_pol"')
+    for r, e in zip(memory.run_regions(cfg), cfg.region_engines()):
+        assert r.polarized and r.pattern.source is not None
+        step = min(np.radians(0.25), np.pi / (2.0 * (e.lmax + 1)))
+        q = ring_quadrature(r.theta_lo, r.theta_hi, breaks=r.breaks, max_step=step, order=8)
+        nodes = q.theta.size * max(720, 2 * e.kmax + 2)
+        st = [HarmonicSettings(lmax=e.lmax, kmax=e.kmax, epsilon=1e-5)]
+        flat = replace(r, pattern=_UnpolarizedPattern(r.pattern))
+        assert not flat.polarized
+        for region, per_node in ((r, 144), (flat, 112)):
+            got = run_memory(cfg, st, regions=[region]).parts["pattern quadrature"]["pattern quadrature"]
+            assert got == nodes * per_node, (r.name, per_node)
+
+
+def test_one_pass_mission_holds_lanes_of_sums_not_a_time_line():
+    # maps only, a held axis and phases that never repeat (32.5123 Hz): no pointing buffers or streams; the
+    # binning scratch is the one-pass stage's lanes and fine circles (pipeline.mission.one_pass.one_pass_bytes)
+    from gsc_harmonic.pipeline.mission.chunking import ChunkPlan
+    from gsc_harmonic.pipeline.mission.one_pass import one_pass_bytes
+
+    cfg = _cfg('scan.preset="planck"', "scan.sample_rate_hz=32.5123", "mission.write_tod=false",
+               "mission.chunk_periods=4", "output.nside=64")
+    scan = scan_from_config(cfg.scan)
+    plan = ChunkPlan.from_scan(scan, cfg.mission, 64, polarized=True, lmax=max(e.lmax for e in cfg.region_engines()))
+    assert plan.one_pass
+    chunk = run_memory(cfg).parts["mission chunk"]
+    assert "pointing buffers" not in chunk and "chunk streams" not in chunk  # zero parts are left out
+    assert chunk["binning scratch"] == one_pass_bytes(12 * 64 ** 2, 4, 3, plan.circles.n_phase, 4, True)

@@ -232,3 +232,32 @@ def test_pieces_give_the_time_lines_pointing_deep_into_a_mission():
             q = [steps_c[j] * ab[d, 0, c] + steps_s[j] * ab[d, 1, c] for c in range(4)]
             # the time line's own arithmetic (HalfPhase.fill_piece): the same bits
             np.testing.assert_array_equal(quaternion_to_pointing(*q), scan.pointing(int(lo), int(hi), det))
+
+
+@pytest.mark.parametrize("nside, chunk_periods", [(8, 3), (128, 2)])
+def test_one_pass_bytes_is_what_a_chunk_allocates(nside, chunk_periods):
+    # the memory check's "binning scratch" of a one-pass mission: measured by tracemalloc (numpy's and ducc0's
+    # arrays; the kernels' few blocks of 256 samples are not seen) around one chunk, less the increment it
+    # returns (the running state's, counted apart), within 15 %
+    import tracemalloc
+
+    from gsc_harmonic.pipeline.mission.one_pass import n_lanes, one_pass_bytes, one_pass_increment
+
+    scan = PlanckScan(sample_rate=32.5123, mission_duration=4 * 3600.0, detectors=LFI30[:2])
+    plan = ChunkPlan.from_scan(scan, MissionConfig(write_tod=False, chunk_periods=chunk_periods), nside,
+                               polarized=True, lmax=64)
+    n_phase = plan.circles.n_phase
+    circ = np.random.default_rng(1).normal(size=(3, 2, chunk_periods, n_phase))
+    lmax = np.array([64, 64, 32])
+    one_pass_increment(plan, scan, circ, lmax, 0)  # compiled and warm
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        inc = one_pass_increment(plan, scan, circ, lmax, 0)
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+    returned = sum(a.nbytes for a in (inc.sums, inc.hits, inc.stats, inc.pol_ata, inc.pol_atd))
+    predicted = one_pass_bytes(plan.npix, 2, 3, n_phase, chunk_periods, True)
+    assert n_lanes(plan.npix, 2 * 4 + 5 + 6) == (8 if nside == 8 else 2)
+    assert 0.85 <= (predicted + returned) / peak <= 1.15, (peak, predicted, returned)

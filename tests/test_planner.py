@@ -402,3 +402,81 @@ def test_paper_plan_counts_every_detectors_samples():
     cfg = apply_overrides(SMALL, ["scan.n_spin=40", "scan.n_samples=50", 'scan.detector_names=["a","b"]',
                                   "scan.detector_psi_pol_deg=[0.0,45.0]"])
     assert _scan_samples(cfg, 100)[0] == 40 * 50 * 2
+
+
+def test_memory_trade_takes_the_smaller_cubes_only_over_the_limit(monkeypatch):
+    # _choose_rows: the time objective's rows, unless their cubes exceed the limit; then the memory objective's,
+    # if those are smaller.  The synthetic model's two objectives agree, so a stand-in choose_region answers
+    # (16, 5) for time and (9, 3) for memory, and the rows' bytes come from the real cost model
+    from gsc_harmonic.planner import choice
+
+    m = _synthetic_model()
+    n = 10**5
+    common = {"epsilon": 1e-6, "precision": "float64", "nthreads": 1, "npoints": n, "n_samples": n,
+              "rates": choice.DEFAULT_RATES}
+    row_args = (1e-6, "float64", 1, n, n, choice.DEFAULT_RATES)
+    picks = {"time": (16, 5), "memory": (9, 3)}
+    monkeypatch.setattr(choice, "choose_region", lambda model, name, target, objective="time", **kw: picks[objective])
+    time_row = choice._region_row(m, "r", 16, 5, *row_args)
+    mem_row = choice._region_row(m, "r", 9, 3, *row_args)
+    assert mem_row.memory_bytes < time_row.memory_bytes
+
+    def chosen(limit):
+        rows, problems = choice._choose_rows(m, ["r"], 1e-2, limit, common, row_args)
+        assert problems == []
+        return rows[0].lmax, rows[0].kmax
+
+    assert chosen(10 * time_row.memory_bytes) == (16, 5)       # within the limit: the fastest
+    assert chosen(time_row.memory_bytes) == (16, 5)            # exactly at the limit: still within it
+    assert chosen(time_row.memory_bytes - 1) == (9, 3)         # over it: the smaller cubes
+    picks["memory"] = (20, 5)                                  # a memory choice that is no smaller: kept as is
+    assert chosen(time_row.memory_bytes - 1) == (16, 5)
+
+
+def test_pilot_peaks_are_the_largest_magnitude_of_a_negative_sky():
+    # _pilot_peaks: peak |G_r| over the pilot pointings, whatever the sign; a sky of negative brightness
+    # gives negative G everywhere, whose largest magnitude is -min(G), not max(G)
+    from gsc_harmonic.beams.analytic import GaussianPattern
+    from gsc_harmonic.beams.regions import split_regions
+    from gsc_harmonic.planner.choice import _pilot_peaks
+    from gsc_harmonic.sky.base import Sky
+
+    lmax = 16
+    ls, ms = hp.Alm.getlm(lmax)
+    rng = np.random.default_rng(8)
+    alm = 0.2 * (rng.normal(size=ls.size) + 1j * rng.normal(size=ls.size)) / (1.0 + ls) ** 2
+    alm[ms == 0] = alm[ms == 0].real
+    alm[0] = -10.0  # monopole -10 / sqrt(4 pi) K: a negative sky
+    sky = Sky(alm=alm, name="negative")
+    regions = split_regions([GaussianPattern(np.radians(10.0))] * 2, edges=np.radians([15.0]), names=("main", "far"))
+    ptg = np.stack([np.arccos(rng.uniform(-1, 1, 300)), rng.uniform(0, 2 * np.pi, 300), rng.uniform(0, np.pi, 300)], 1)
+    peaks = _pilot_peaks(sky, regions, ptg, 1.0, lmax, 1)
+    ref = HarmonicEngine(sky, regions, HarmonicSettings(lmax=lmax, kmax=8, epsilon=1e-4, nthreads=1), norm=1.0,
+                         npoints=300).convolve_pointing(ptg)
+    for name, g in ref.items():
+        assert np.all(g < 0) and peaks[name] > 0
+        assert peaks[name] == pytest.approx(-np.min(g), rel=1e-12, abs=0)
+
+
+@pytest.mark.parametrize("target", [0.2, 0.03])
+def test_choose_region_reaches_kmax_equal_to_lmax(target):
+    # a beam whose azimuthal power does not fall with k (b_lk = exp(-l)): at these targets the cheapest
+    # setting that meets them keeps every k <= lmax, (2, 2) and (4, 4) (found by a brute-force search of every
+    # (lmax <= 20, kmax <= min(lmax, 5)), as in test_choose_region_is_the_cheapest_that_meets_the_target)
+    from gsc_harmonic.planner.accuracy import AccuracyModel
+
+    m0 = _synthetic_model()
+    lref, kref = m0.lmax_ref, m0.kmax_ref
+    lb, kb = hp.Alm.getlm(lref, np.arange(hp.Alm.getsize(lref, kref)))
+    m = AccuracyModel(m0.sky_alm, {"r": np.exp(-lb / 1.0) + 0j}, 1.0, {"r": 1.0}, lref, kref)
+    eps, n = 1e-6, 10**5
+
+    def cost(lm, km):
+        return sum(predict_times(lm, km, eps, n, "float64", n, 1))
+
+    def meets(lm, km):
+        return 1.5 * m.estimate("r", lm, km) + eps <= target
+
+    best = min((cost(lm, km), lm, km) for lm in range(1, lref + 1) for km in range(min(lm, kref) + 1) if meets(lm, km))
+    assert best[1] == best[2]  # the case this test is for
+    assert choose_region(m, "r", target, epsilon=eps, nthreads=1, npoints=n, n_samples=n) == (best[1], best[2])

@@ -61,6 +61,7 @@ from ..convolve.harmonic import HarmonicEngine, HarmonicSettings
 from ..io.maps_fits import fits_has_qu_columns
 from ..pipeline.mission import mission_npoints
 from ..pipeline.mission.chunking import ChunkPlan
+from ..pipeline.mission.one_pass import one_pass_bytes
 from ..pipeline.paper_run import build_patterns, harmonic_settings
 from ..pipeline.polarization import is_polarized
 from ..scan.from_config import scan_from_config
@@ -430,6 +431,11 @@ def _mission_stages(cfg: RunConfig, regions: Sequence[Region], settings: Sequenc
         scratch = (b["pol_bin"] + b["pol_bin_region"] * nreg) * (binned if (plan.rings or spins > 1) else m // d)
     else:
         scratch = 2 * b["stream"] * binned
+    if plan.one_pass:  # no time line: the lanes of sums and the fine circles instead (pipeline.mission.one_pass)
+        buffers, slots = 0, 0
+        scratch = one_pass_bytes(npix, d, nreg, plan.circles.n_phase, plan.chunk_periods, pol)
+        drivers["binning scratch"] = (f"the one-pass stage: lanes of sums at output.nside = {cfg.output.nside}, "
+                                      f"fine circles of {plan.chunk_periods} periods x {d} detectors")
     state = 8 * npix * (d * nreg + d + ((6 + 3 * nreg) if pol else 0))  # sums, hits (and I, Q, U sums)
     _stage(stages, "mission chunk", {**sky, "interpolators": cubes, "a_lm": alms, "pointing buffers": buffers,
                                      "chunk streams": b["stream"] * nreg * m * slots,

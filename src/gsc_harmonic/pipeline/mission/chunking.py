@@ -125,7 +125,7 @@ class ChunkPlan:
             log.info("ring sets off: sample phases do not repeat (axis_motion=%s, %.6g samples per spin, %.6g spins "
                      "per period); %s", scan.axis_motion, scan.samples_per_spin_float,
                      scan.pointing_period / scan.spin_period,
-                     f"time line from resampled circles of {circles.n_phase} phases" if circles is not None
+                     f"time line from resampled circles of {circles.n_phase} phases ({circles.method})" if circles is not None
                      else "brute-force time line")
         n_periods, cp = scan.n_periods, int(options.chunk_periods)
         nspp = scan.spins_per_period if rings else None

@@ -79,7 +79,7 @@ def held_circles(engine: HarmonicEngine, scan: PlanckScan, plan: ChunkPlan, c: i
     """
     spec = plan.circles
     if spec is None:
-        raise ValueError("interpolate_circles: the plan does not resample circles (ChunkPlan.circles is None)")
+        raise ValueError("held_circles: the plan does not resample circles (ChunkPlan.circles is None)")
     p0, p1 = plan.periods(c)
     n_per, n = p1 - p0, spec.n_phase
     ptg = np.concatenate([circle_pointing(scan, np.arange(p0, p1), d, n).reshape(-1, 3) for d in plan.detectors])

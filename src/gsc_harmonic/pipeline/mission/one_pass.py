@@ -45,7 +45,7 @@ from .circle_resampling import ONE_PASS_METHOD
 from .one_pass_kernels import bin_circle_pieces
 
 __all__ = ["FINE_FACTOR", "LANE_BYTES", "MAX_LANES", "ONE_PASS_METHOD", "fine_circles", "n_lanes",
-           "one_pass_increment"]
+           "one_pass_bytes", "one_pass_increment"]
 
 #: the fine phase grid has FINE_FACTOR times the circle's N phases
 FINE_FACTOR = 16
@@ -135,6 +135,20 @@ def n_lanes(npix: int, k_cols: int) -> int:
     return int(max(2, min(MAX_LANES, LANE_BYTES // (8 * int(npix) * int(k_cols)))))
 
 
+def one_pass_bytes(npix: int, n_det: int, n_reg: int, n_phase: int, chunk_periods: int, polarized: bool) -> int:
+    """Bytes of the arrays :func:`one_pass_increment` holds for a chunk (the memory check's "binning scratch").
+
+    The lanes of sums (:func:`n_lanes` x npix x K float64) and the summed lanes, the chunk's held circles
+    (n_reg x n_det x chunk_periods x N), a group's fine grids (float64) and padded spectra (complex128).
+    """
+    k_cols = n_det * (1 + n_reg) + (5 + 2 * n_reg if polarized else 0)
+    n_fine = FINE_FACTOR * int(n_phase)
+    lanes = (n_lanes(npix, k_cols) + 1) * int(npix) * k_cols * 8
+    circles = n_reg * n_det * int(chunk_periods) * int(n_phase) * 8
+    group = min(_GROUP, int(chunk_periods)) * n_det * n_reg
+    return int(lanes + circles + group * ((n_fine + 5) * 8 + (n_fine // 2 + 1) * 16))
+
+
 def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.float64], lmax: NDArray[np.int64],
                        c: int, nthreads: int = 1, workers: Executor | None = None) -> Increment:
     """What chunk c adds to the running state, from its held circles (n_reg, n_det, n_per, N), K.
@@ -158,8 +172,9 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
     step = 2.0 * math.pi / scan.samples_per_spin_float
     n_fine = FINE_FACTOR * circles.shape[-1]
     # (n_reg, n_det, g, N) -> (g, n_det, 16 N + 5, n_reg): the regions of one stencil side by side
-    fine_all = np.empty((_GROUP, n_det, n_fine + 5, n_reg))
-    work = np.zeros((_GROUP, n_det, n_reg, n_fine // 2 + 1), dtype=np.complex128)
+    group = min(_GROUP, p1 - p0)
+    fine_all = np.empty((group, n_det, n_fine + 5, n_reg))
+    work = np.zeros((group, n_det, n_reg, n_fine // 2 + 1), dtype=np.complex128)
     for g0 in range(p0, p1, _GROUP):
         g1 = min(g0 + _GROUP, p1)
         fine = fine_all[:g1 - g0]
