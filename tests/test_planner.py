@@ -462,7 +462,9 @@ def test_pilot_peaks_are_the_largest_magnitude_of_a_negative_sky():
 def test_choose_region_reaches_kmax_equal_to_lmax(target):
     # a beam whose azimuthal power does not fall with k (b_lk = exp(-l)): at these targets the cheapest
     # setting that meets them keeps every k <= lmax, (2, 2) and (4, 4) (found by a brute-force search of every
-    # (lmax <= 20, kmax <= min(lmax, 5)), as in test_choose_region_is_the_cheapest_that_meets_the_target)
+    # (lmax <= 20, kmax <= min(lmax, 5)), as in test_choose_region_is_the_cheapest_that_meets_the_target).
+    # The search's kmax cap at lmax (mutant planner:H13, lmax - 1) is made up for by the descent: this checks
+    # the outcome, not the cap
     from gsc_harmonic.planner.accuracy import AccuracyModel
 
     m0 = _synthetic_model()
