@@ -52,7 +52,8 @@ def atan2_fast(y: float, x: float) -> float:
     """atan2(y, x) in (-pi, pi], radians, within a few ulp of pi of libm's; branch-free (it vectorises).
 
     With m = min(|x|, |y|), M = max(|x|, |y|): atan(m / M) directly when m <= tan(pi/8) M, else
-    pi/4 + atan((m - M) / (m + M)); one division either way.  atan2(0, 0) = 0.
+    pi/4 + atan((m - M) / (m + M)); one division either way.  atan2(0, 0) = 0, and a y of -0 counts as
+    +0 (atan2(-0, -1) = +pi, not libm's -pi: the same direction once phi is wrapped to [0, 2 pi)).
     """
     ax, ay = abs(x), abs(y)
     mn, mx = min(ax, ay), max(ax, ay)
