@@ -449,7 +449,8 @@ def test_pilot_peaks_are_the_largest_magnitude_of_a_negative_sky():
     alm[0] = -10.0  # monopole -10 / sqrt(4 pi) K: a negative sky
     sky = Sky(alm=alm, name="negative")
     regions = split_regions([GaussianPattern(np.radians(10.0))] * 2, edges=np.radians([15.0]), names=("main", "far"))
-    ptg = np.stack([np.arccos(rng.uniform(-1, 1, 300)), rng.uniform(0, 2 * np.pi, 300), rng.uniform(0, np.pi, 300)], 1)
+    ptg = np.stack([np.arccos(rng.uniform(-1, 1, 300)), rng.uniform(0, 2 * np.pi, 300), rng.uniform(0, np.pi, 300)],
+                   1)
     peaks = _pilot_peaks(sky, regions, ptg, 1.0, lmax, 1)
     ref = HarmonicEngine(sky, regions, HarmonicSettings(lmax=lmax, kmax=8, epsilon=1e-4, nthreads=1), norm=1.0,
                          npoints=300).convolve_pointing(ptg)
@@ -479,6 +480,7 @@ def test_choose_region_reaches_kmax_equal_to_lmax(target):
     def meets(lm, km):
         return 1.5 * m.estimate("r", lm, km) + eps <= target
 
-    best = min((cost(lm, km), lm, km) for lm in range(1, lref + 1) for km in range(min(lm, kref) + 1) if meets(lm, km))
+    best = min((cost(lm, km), lm, km) for lm in range(1, lref + 1) for km in range(min(lm, kref) + 1)
+               if meets(lm, km))
     assert best[1] == best[2]  # the case this test is for
     assert choose_region(m, "r", target, epsilon=eps, nthreads=1, npoints=n, n_samples=n) == (best[1], best[2])

@@ -11,6 +11,7 @@ Usage::
     python validate/measure_run_memory.py            # every case (a few minutes, < 2 GB each)
     python validate/measure_run_memory.py --quick    # one size of two cases
     python validate/measure_run_memory.py --json out.json
+    python validate/measure_run_memory.py --case "mission, one pass"
 
 Exits 1 if a prediction is outside ``[measured / FACTOR, measured x FACTOR]`` (FACTOR = 1.5).
 """
@@ -43,6 +44,11 @@ CASES: dict[str, list[list[str]]] = {
                             "mission.ring_set_reuse=false"],
                            [*PLANCK, "scan.mission_days=2", "mission.chunk_periods=24",
                             "mission.ring_set_reuse=false"]],
+    # maps only, phases that never repeat: the one-pass bin stage (lanes of sums at output.nside, no time line)
+    "mission, one pass": [[*PLANCK, "scan.mission_days=2", "scan.sample_rate_hz=32.5123", "mission.write_tod=false",
+                           "output.nside=64"],
+                          [*PLANCK, "scan.mission_days=2", "scan.sample_rate_hz=32.5123", "mission.write_tod=false",
+                           "output.nside=256"]],
 }
 QUICK = {"paper, lmax 63": CASES["paper, lmax 63"][:1], "mission, time line": CASES["mission, time line"][:1]}
 
@@ -91,12 +97,19 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one size of two cases")
     ap.add_argument("--json", metavar="FILE", help="write the table as JSON")
+    ap.add_argument("--case", nargs="+", metavar="NAME", help="only these cases (names as printed)")
     args = ap.parse_args(argv)
     from gsc_harmonic.config import apply_overrides, load_config
     from gsc_harmonic.planner.memory import run_memory
 
     rows, bad = [], 0
-    for name, sizes in (QUICK if args.quick else CASES).items():
+    cases = QUICK if args.quick else CASES
+    if args.case:
+        unknown = sorted(set(args.case) - set(CASES))
+        if unknown:
+            ap.error(f"--case: no case {unknown}; the cases are {sorted(CASES)}")
+        cases = {k: CASES[k] for k in args.case}
+    for name, sizes in cases.items():
         for overrides in sizes:
             cfg = apply_overrides(load_config(None), overrides)
             est = run_memory(cfg)
@@ -107,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
             rows.append({"case": name, "overrides": overrides, "stage": est.stage, "predicted": est.total,
                          "measured": got["measured"], "ratio": ratio, "ok": ok,
                          "stages": est.stages, "baseline": got["baseline"]})
-            size = " ".join(o for o in overrides if o.startswith(("scan.n_", "scan.mission", "mission.chunk")))
+            size = " ".join(o for o in overrides
+                            if o.startswith(("scan.n_", "scan.mission", "mission.chunk", "output.nside")))
             print(f"{name:32s} {size or 'default size':58s} predicted {est.total / 2**20:8.1f} MiB "
                   f"({est.stage:18s}) measured {got['measured'] / 2**20:8.1f} MiB  ratio {ratio:5.2f}"
                   f"{'' if ok else '  <-- outside the factor'}", flush=True)
