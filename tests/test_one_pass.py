@@ -35,7 +35,7 @@ ULP = np.finfo(float).eps
 
 
 # ------------------------------------------------------------------ the kernels' pieces
-def test_fast_arctangent_is_libm_to_two_ulp():
+def test_fast_arctangent_is_libm_to_a_few_ulp():
     rng = np.random.default_rng(7)
     pts = [(float(y), float(x)) for y, x in rng.normal(size=(4000, 2))]
     pts += [(float(y), float(x)) for y, x in rng.normal(size=(2000, 2)) * np.exp(rng.uniform(-20, 20, (2000, 1)))]
@@ -186,7 +186,7 @@ def test_one_pass_polarized_equals_the_brute_force_and_not_the_threads(pol_engin
         # each sample within 1e-4 of the peak; the 3x3 solve amplifies by <= 1/sqrt(rcond) <= 32
         scale = np.max(np.abs(brute.pol.maps[r][0, ok]))
         np.testing.assert_allclose(one.pol.maps[r][:, ok], brute.pol.maps[r][:, ok], rtol=0, atol=32 * TARGET * scale)
-    # two fixed lanes: the same bits on one thread as on two
+    # fixed lanes (eight here): the same bits on one thread as on two
     for name in ("sums", "hits", "stats", "pol_ata", "pol_atd"):
         np.testing.assert_array_equal(getattr(single.state, name), getattr(one.state, name))
 
