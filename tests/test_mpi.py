@@ -129,3 +129,20 @@ def test_mpirun_two_ranks_mission_matches_serial(tmp_path, reuse):
     assert len(cols) == 3 * 3 + 1  # main_I, main_Q, main_U, ..., hits
     for i in range(len(cols)):
         np.testing.assert_array_equal(hp.read_map(par / "maps.fits", field=i), hp.read_map(ser / "maps.fits", field=i))
+
+
+def test_mpirun_two_ranks_one_pass_mission_matches_serial(tmp_path):
+    # maps only at 1.0123 Hz (607.38 samples per period: the phases never repeat): the one-pass bin stage
+    # on each rank; its sums do not depend on who computes a chunk, so every dataset is the serial run's bits
+    args = [*MISSION, "--set", "scan.sample_rate_hz=1.0123", "--set", "mission.ring_set_reuse=true",
+            "--set", "mission.write_tod=false"]
+    par, ser = _run_parallel_and_serial(tmp_path, args)
+    names = []
+    with h5py.File(par / "mission.h5") as a, h5py.File(ser / "mission.h5") as b:
+        assert '"method": "fft_x16_lagrange6"' in a.attrs["circle_resampling"]
+        assert a.attrs["complete"] and a.attrs["chunks_done"] == a.attrs["n_chunks"] == 4
+        b.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+        assert {"maps/coadd/main", "maps/coadd_iqu/main", "state/pol_ata"} <= set(names)
+        assert not any(n.startswith(("signal/", "pointing/")) for n in names)
+        for n in names:
+            np.testing.assert_array_equal(a[n][()], b[n][()], err_msg=n)
