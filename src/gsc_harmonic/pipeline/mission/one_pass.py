@@ -181,6 +181,8 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
         fine_circles(circles[:, :, g0 - p0:g1 - p0].transpose(2, 1, 0, 3), lmax[None, None, :], nthreads=nthreads,
                      out=fine.transpose(0, 1, 3, 2), work=work[:g1 - g0])
         rows, abq, omega, bounds = _pieces(scan, plan, range(g0, g1), n_lane)
+        if not (np.all(np.isfinite(abq)) and np.all(np.isfinite(omega))):  # the kernel indexes maps by pixel
+            raise ValueError(f"one_pass_increment: periods {g0}..{g1 - 1} have non-finite pointing quaternions")
 
         def lane(i: int) -> None:
             bin_circle_pieces(rows, abq, int(bounds[i]), int(bounds[i + 1]), steps_c, steps_s, omega, step, fine,
