@@ -261,3 +261,21 @@ def test_one_pass_bytes_is_what_a_chunk_allocates(nside, chunk_periods):
     predicted = one_pass_bytes(plan.npix, 2, 3, n_phase, chunk_periods, True)
     assert n_lanes(plan.npix, 2 * 4 + 5 + 6) == (8 if nside == 8 else 2)
     assert 0.85 <= (predicted + returned) / peak <= 1.15, (peak, predicted, returned)
+
+
+def test_non_finite_pointing_is_refused_before_the_kernel(monkeypatch):
+    # the compiled pass indexes the maps by pixel without bounds checks: a NaN quaternion must not reach it
+    from gsc_harmonic.pipeline.mission.one_pass import one_pass_increment
+
+    scan = PlanckScan(sample_rate=1.0123, spin_period=60.0, pointing_period=600.0, mission_duration=1200.0)
+    plan = ChunkPlan.from_scan(scan, MissionConfig(write_tod=False, chunk_periods=2), NSIDE, lmax=8)
+    good = PlanckScan.period_quaternions
+
+    def broken(self, periods, detector):
+        a, b = good(self, periods, detector)
+        return np.full_like(a, np.nan), b
+
+    monkeypatch.setattr(PlanckScan, "period_quaternions", broken)
+    circ = np.zeros((1, len(scan.detectors), 2, plan.circles.n_phase))
+    with pytest.raises(ValueError, match="non-finite pointing quaternions"):
+        one_pass_increment(plan, scan, circ, np.array([8]), 0)
