@@ -86,9 +86,6 @@ class ChunkPlan:
         Resampled circles whose phases repeat, neither TOD nor pointing written: the stages
         compute and bin only each period's first repeat (``circles.repeat`` samples), each
         sample counting ``weight`` times, as a ring set's.
-    one_pass : bool
-        Resampled circles whose phases never repeat, neither TOD nor pointing written: each
-        sample's pointing, value and sums in one compiled pass (:mod:`.one_pass`), no time line.
     """
 
     detectors: list[Detector]
@@ -108,7 +105,6 @@ class ChunkPlan:
     polarized: bool = False
     circles: CircleSpec | None = None
     compact: bool = False
-    one_pass: bool = False
 
     @classmethod
     def from_scan(cls, scan: PlanckScan, options: MissionConfig, nside: int, polarized: bool = False,
@@ -145,8 +141,13 @@ class ChunkPlan:
                    fold_spins=fold, weight=int(nspp) if rings else (repeats if compact else 1),
                    first=scan.period_first_sample(np.arange(n_periods + 1)),
                    tod_dtype=np.float64 if options.tod_precision == "float64" else np.float32,
-                   polarized=bool(polarized), circles=circles, compact=compact,
-                   one_pass=circles is not None and circles.method == ONE_PASS_METHOD)
+                   polarized=bool(polarized), circles=circles, compact=compact)
+
+    @property
+    def one_pass(self) -> bool:
+        """Resampled circles whose phases never repeat, neither TOD nor pointing written (``circles.method``):
+        each sample's pointing, value and sums in one compiled pass (:mod:`.one_pass`), no time line."""
+        return self.circles is not None and self.circles.method == ONE_PASS_METHOD
 
     @property
     def layout(self) -> str:
