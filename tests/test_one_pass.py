@@ -27,6 +27,7 @@ from gsc_harmonic.pipeline.mission.one_pass_kernels import (
 )
 from gsc_harmonic.scan.phase_pieces import PIECE
 from gsc_harmonic.scan.planck import PlanckScan
+from gsc_harmonic.scan.pointing_kernels import quaternion_angles
 from gsc_harmonic.scan.quaternions import quaternion_to_pointing
 
 from test_circle_resampling import IRREGULAR, LFI30, NSIDE, TARGET, UNALIGNED, engine, pol_engine  # noqa: F401
@@ -230,8 +231,8 @@ def test_pieces_give_the_time_lines_pointing_deep_into_a_mission():
         j = j0 + np.arange(hi - lo)
         for d, det in enumerate(scan.detectors):
             q = [steps_c[j] * ab[d, 0, c] + steps_s[j] * ab[d, 1, c] for c in range(4)]
-            # the time line's own arithmetic (HalfPhase.fill_piece): the same bits
-            np.testing.assert_array_equal(quaternion_to_pointing(*q), scan.pointing(int(lo), int(hi), det))
+            # the time line's own arithmetic (HalfPhase.held_piece, then the compiled angles): the same bits
+            np.testing.assert_array_equal(quaternion_angles(*q), scan.pointing(int(lo), int(hi), det))
 
 
 @pytest.mark.parametrize("nside, chunk_periods", [(8, 3), (128, 2)])

@@ -24,7 +24,8 @@ from numpy.typing import NDArray
 
 from .quaternions import quaternion_to_pointing
 
-__all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "run_pieces", "spin_phase", "tile_into", "whole_number"]
+__all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "run_pieces", "run_ranges", "spin_phase", "tile_into",
+           "whole_number"]
 
 #: samples per piece: the ~10 temporaries of a piece stay in cache (much faster than pieces of 2**17)
 PIECE = 1 << 14
@@ -71,6 +72,22 @@ def run_pieces(compute: Callable, pixels: Callable | None, items: Sequence, nthr
             futures.append(pool.submit(pixels, item, nthreads - 1))
         for fut in futures:
             fut.result()
+
+
+def run_ranges(work: Callable[[int, int], None], n: int, nthreads: int) -> None:
+    """``work(lo, hi)`` over ``nthreads`` contiguous shares lo < hi of the items 0 ... n - 1, on threads.
+
+    For compiled kernels that release the GIL (:mod:`~gsc_harmonic.scan.pointing_kernels`), each writing
+    its own items: the results do not depend on the threads.
+    """
+    shares = min(max(1, int(nthreads)), int(n))
+    bounds = [n * i // max(shares, 1) for i in range(shares + 1)]
+    if shares <= 1:
+        if n:
+            work(0, int(n))
+        return
+    with ThreadPoolExecutor(max_workers=shares) as pool:
+        list(pool.map(lambda i: work(bounds[i], bounds[i + 1]), range(shares)))
 
 
 def run_each(work: Callable, items: Sequence, nthreads: int) -> None:
@@ -203,6 +220,41 @@ class HalfPhase:
         start, ch, sh = self.piece_start(lo, hi)
         cj, sj = (t[lo - start:hi - start] for t in self.steps)
         self.fill(cj, sj, ch * a + sh * b, ch * b - sh * a, out)
+
+    @functools.cached_property
+    def kernel_table(self) -> tuple[NDArray, NDArray]:
+        """cos, sin that the compiled pointing reads (:mod:`~gsc_harmonic.scan.pointing_kernels`).
+
+        With a table (whole-number nu), the table of one spin tiled over nu + PIECE samples, so that
+        every piece reads a contiguous run of it; otherwise :attr:`steps`.
+        """
+        tab = self.table
+        if tab is None:
+            return self.steps
+        reps = -(-(self.whole + PIECE) // self.whole)
+        return np.tile(tab[0], reps), np.tile(tab[1], reps)
+
+    def kernel_piece(self, lo: int, hi: int) -> tuple[int, float, float]:
+        """(j0, ch, sh) of samples lo <= k < hi inside one grid piece, for :attr:`kernel_table` (c, s).
+
+        cos(omega_k / 2) = c[j0 + k - lo] ch - s[j0 + k - lo] sh and sin(omega_k / 2) = c[.] sh + s[.] ch:
+        with a table j0 = lo mod nu, (ch, sh) = (1, 0); otherwise the piece's start (:meth:`piece_start`).
+        """
+        if self.table is not None:
+            return int(lo) % self.whole, 1.0, 0.0
+        start, ch, sh = self.piece_start(lo, hi)
+        return int(lo) - start, ch, sh
+
+    def held_piece(self, lo: int, hi: int, a: NDArray, b: NDArray) -> tuple[int, NDArray, NDArray]:
+        """(j0, A', B') of samples lo <= k < hi inside one grid piece, axis held with (A, B) = (a, b).
+
+        q_k = c[j0 + k - lo] A' + s[j0 + k - lo] B' with (c, s) = :attr:`kernel_table`: the quaternions of
+        :meth:`fill_piece`, bit for bit (A' = c_B A + s_B B and B' = c_B B - s_B A without a table).
+        """
+        if self.table is not None:
+            return int(lo) % self.whole, a, b
+        start, ch, sh = self.piece_start(lo, hi)
+        return int(lo) - start, ch * a + sh * b, ch * b - sh * a
 
     def fill_samples(self, lo: int, hi: int, a: NDArray, b: NDArray, out: NDArray) -> None:
         """:meth:`fill_piece` over any lo <= k < hi, piece by piece."""

@@ -23,9 +23,10 @@ from ..config import AXIS_MOTIONS
 from ..conventions import ecliptic_to_galactic_matrix, frames_to_euler, rot_z, rotate_frames
 from ..units import JULIAN_YEAR_S
 from .frames import anti_sun_direction, beam_frames, beam_offset_rotation, in_coord, spin_axis, telescope_frames
-from .phase_pieces import PIECE, HalfPhase, run_each, run_pieces, spin_phase, tile_into, whole_number
+from .phase_pieces import HalfPhase, run_each, run_ranges, spin_phase, tile_into, whole_number
 from .phase_pieces import pieces as piece_grid
-from .quaternions import pointing_to_quaternion, quat_mul, quaternion_to_pointing
+from .pointing_kernels import held_pointing, knot_pointing
+from .quaternions import pointing_to_quaternion, quat_mul
 
 __all__ = ["Detector", "PlanckScan", "DEFAULT_DETECTORS", "SUN_RATE", "MAX_REPEAT_SAMPLES"]
 
@@ -367,6 +368,7 @@ class PlanckScan:
             if pixel_out is None or pixel_out.shape != (n,) or pixel_out.dtype != np.int64:
                 raise ValueError(f"pointing: pixel_out must be an int64 array of shape {(n,)}")
             hb = ducc0.healpix.Healpix_Base(int(pixel_nside), "RING")
+        nside = 0 if hb is None else int(pixel_nside)
         if n == 0:
             return out
         nthreads = int(nthreads) if nthreads else (os.cpu_count() or 1)
@@ -376,7 +378,7 @@ class PlanckScan:
                 if hb is not None:
                     hb.ang2pix(out[:, :2], out=pixel_out)
             else:
-                self._pointing_knots(k0, k1, detector, nthreads, out, hb, pixel_out)
+                self._pointing_knots(k0, k1, detector, nthreads, out, nside, pixel_out)
             return out
         p_first, p_last = (int(v) for v in self.period_of_sample(np.array([k0, k1 - 1])))
         periods = np.arange(p_first, p_last + 1)
@@ -392,27 +394,45 @@ class PlanckScan:
                 if hi <= lo:
                     return
                 ring = np.empty((repeat, 3), dtype=np.float64)
-                self._half.fill_samples(int(bounds[i]), int(bounds[i]) + repeat, a[i], b[i], ring)
+                ring_pix = np.empty(repeat if nside else 0, dtype=np.int64)
+                self._held_into([(int(bounds[i]), int(bounds[i]) + repeat, 0)], a[i:i + 1], b[i:i + 1], ring,
+                                nside, ring_pix, 1)
                 j0 = (lo - int(bounds[i])) % repeat
                 tile_into(ring, j0, out[lo - k0:hi - k0])
                 if hb is not None:
-                    tile_into(hb.ang2pix(ring[:, :2]), j0, pixel_out[lo - k0:hi - k0])
+                    tile_into(ring_pix, j0, pixel_out[lo - k0:hi - k0])
 
             run_each(period_work, range(len(periods)), nthreads)
             return out
-        pieces = [(i, lo, hi) for i in range(len(periods))
-                  for lo, hi in piece_grid(max(int(bounds[i]), k0), min(int(bounds[i + 1]), k1))]
-
-        def work(piece):
-            i, lo, hi = piece
-            self._half.fill_piece(lo, hi, a[i], b[i], out[lo - k0:hi - k0])
-
-        def pixels(piece, threads):
-            _, lo, hi = piece
-            hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0], nthreads=threads)
-
-        run_pieces(work, pixels if hb is not None else None, pieces, nthreads)
+        segments = [(max(int(bounds[i]), k0), min(int(bounds[i + 1]), k1), max(int(bounds[i]), k0) - k0)
+                    for i in range(len(periods))]
+        self._held_into(segments, a, b, out, nside, pixel_out, nthreads)
         return out
+
+    def _held_into(self, segments: Sequence[tuple[int, int, int]], a: NDArray[np.float64], b: NDArray[np.float64],
+                   out: NDArray[np.float64], nside: int, pixel_out: NDArray[np.int64] | None, nthreads: int) -> None:
+        """Compiled pointing of held-axis segments: samples lo <= k < hi of segment i into rows at, at + 1, ...
+
+        Segment i = (lo, hi, at) lies in one period, whose (A, B) are a[i], b[i] (each (4,));
+        q_k = cos(omega_k/2) A + sin(omega_k/2) B, with the piece grid, half-phases and quaternion
+        products of :meth:`HalfPhase.fill_piece` (:meth:`HalfPhase.held_piece`), then the angles and,
+        with ``nside`` > 0, the RING pixels into ``pixel_out``
+        (:func:`~gsc_harmonic.scan.pointing_kernels.held_pointing`), on ``nthreads`` threads.
+        """
+        half = self._half
+        tab_c, tab_s = half.kernel_table
+        rows, quats = [], []
+        for i, (lo, hi, at) in enumerate(segments):
+            for p0, p1 in piece_grid(int(lo), int(hi)):
+                j0, qa, qb = half.held_piece(p0, p1, a[i], b[i])
+                rows.append((j0, p1 - p0, int(at) + p0 - int(lo)))
+                quats.append((qa, qb))
+        if not rows:
+            return
+        table, ab = np.array(rows, dtype=np.int64), np.array(quats, dtype=np.float64)
+        pix = pixel_out if nside > 0 else np.empty(0, dtype=np.int64)
+        run_ranges(lambda p0, p1: held_pointing(table, ab, tab_c, tab_s, int(nside), out, pix, p0, p1), len(rows),
+                   nthreads)
 
     # ------------------------------------------------------------ continuous axis
     @functools.cached_property
@@ -440,7 +460,7 @@ class PlanckScan:
         return out
 
     def _pointing_knots(self, k0: int, k1: int, detector: Detector, nthreads: int, out: NDArray,
-                        hb, pixel_out: NDArray | None) -> None:
+                        nside: int, pixel_out: NDArray | None) -> None:
         """Continuous axis: q(t) = cos(omega/2) A(t) + sin(omega/2) B(t), A and B linear between knots."""
         dt = self.knot_spacing
         t_lo, t_hi = k0 / self.sample_rate, (k1 - 1) / self.sample_rate
@@ -449,46 +469,21 @@ class PlanckScan:
         # q and -q are the same rotation: align each knot's sign with the segment's first knot
         # (depends on the two knots only, so any chunking gives the same bits)
         flip = np.where(np.einsum("ij,ij->i", ab[:-1, 0], ab[1:, 0]) < 0.0, -1.0, 1.0)
-        # one contiguous column per (A or B, component)
-        start = [np.ascontiguousarray(ab[:-1, h, a]) for h in range(2) for a in range(4)]
-        step = [np.ascontiguousarray(ab[1:, h, a] * flip - ab[:-1, h, a]) for h in range(2) for a in range(4)]
-
-        def work(piece: tuple[int, int]) -> None:
-            lo, hi = piece
-            t = np.arange(lo, hi, dtype=np.float64) / self.sample_rate
-            x = t / dt
-            j = np.minimum(np.floor(x).astype(np.int64), j1 - 1)
-            f = x - j
-            j -= j0
-            # j never decreases: each run of one knot interval is one value of the knot tables, spread
-            # by np.repeat (~0.3 ns per sample here, against ~0.6 for np.take of each sample's own index)
-            first = np.flatnonzero(np.concatenate(([True], j[1:] != j[:-1])))
-            counts = np.diff(np.append(first, j.size))
-            knots = j[first]
-
-            def spread(table: NDArray[np.float64]) -> NDArray[np.float64]:
-                return np.repeat(table[knots], counts)
-
-            c, sn = self._half.cos_sin(lo, hi)
-            comps = []
-            for a in range(4):
-                qa = spread(step[a])
-                qa *= f
-                qa += spread(start[a])
-                qa *= c
-                qb = spread(step[4 + a])
-                qb *= f
-                qb += spread(start[4 + a])
-                qb *= sn
-                qa += qb
-                comps.append(qa)
-            quaternion_to_pointing(*comps, out=out[lo - k0:hi - k0])
-
-        def pixels(piece: tuple[int, int], threads: int) -> None:
-            lo, hi = piece
-            hb.ang2pix(out[lo - k0:hi - k0, :2], out=pixel_out[lo - k0:hi - k0], nthreads=threads)
-
-        run_pieces(work, pixels if hb is not None else None, list(piece_grid(k0, k1)), nthreads)
+        # one contiguous row per (A or B, component)
+        start = np.ascontiguousarray(ab[:-1].reshape(-1, 8).T)
+        step = np.ascontiguousarray((ab[1:] * flip[:, None, None] - ab[:-1]).reshape(-1, 8).T)
+        half = self._half
+        tab_c, tab_s = half.kernel_table
+        rows, rot = [], []
+        for lo, hi in piece_grid(k0, k1):
+            t0, ch, sh = half.kernel_piece(lo, hi)
+            rows.append((lo, hi - lo, lo - k0, t0))
+            rot.append((ch, sh))
+        table, rot = np.array(rows, dtype=np.int64), np.array(rot, dtype=np.float64)
+        pix = pixel_out if nside > 0 else np.empty(0, dtype=np.int64)
+        run_ranges(lambda p0, p1: knot_pointing(table, rot, tab_c, tab_s, start, step, j0, j1 - 1,
+                                                float(self.sample_rate), float(dt), nside, out, pix, p0, p1),
+                   len(rows), nthreads)
 
     @functools.cached_property
     def _half(self) -> HalfPhase:
@@ -506,18 +501,11 @@ class PlanckScan:
         periods = np.atleast_1d(np.asarray(periods, dtype=np.int64))
         nps = int(self.samples_per_spin)
         a, b = self.period_quaternions(periods, detector)
-        c, s = self._half.table  # the same phases as :meth:`pointing`, bit for bit
+        first = self.period_first_sample(periods)  # whole spins: sample j of a circle has the table's phase j
         out = np.empty((len(periods), nps, 3), dtype=np.float64)
-        step = max(1, PIECE // nps)  # periods per block: a block's temporaries stay in cache
-        for i in range(0, len(periods), step):
-            # q = c A + s B of every period of the block at once: the same products and sums, element
-            # by element, as HalfPhase.fill on one period (so the same bits as :meth:`pointing`)
-            comps = []
-            for j in range(4):
-                q = np.multiply.outer(a[i:i + step, j], c)
-                q += np.multiply.outer(b[i:i + step, j], s)
-                comps.append(q.ravel())
-            quaternion_to_pointing(*comps, out=out[i:i + step].reshape(-1, 3))
+        # the arithmetic of :meth:`pointing`, so the same bits
+        self._held_into([(int(f), int(f) + nps, i * nps) for i, f in enumerate(first)], a, b, out.reshape(-1, 3),
+                        0, None, 1)
         return out
 
     # ------------------------------------------------------------ held circles (stepped axis)
@@ -534,8 +522,6 @@ class PlanckScan:
         to the others.  The pointing and pixels of the mission's resampled circles
         (``gsc_harmonic.pipeline.mission.circle_resampling``).
         """
-        import ducc0
-
         nd, n = len(detectors), int(sum(hi - lo for lo, hi in ranges))
         if self.axis_motion != "stepped":
             raise ValueError("pointing_detectors: the spin axis must be held per period (axis_motion = 'stepped')")
@@ -549,22 +535,11 @@ class PlanckScan:
         periods = self.period_of_sample(lows)
         if any(not 0 <= lo < hi <= self.period_first_sample(p + 1) for (lo, hi), p in zip(ranges, periods)):
             raise ValueError("pointing_detectors: each range must be non-empty and inside one period")
-        hb = ducc0.healpix.Healpix_Base(int(pixel_nside), "RING")
-        ab = [self.period_quaternions(periods, d) for d in detectors]
-        pieces, pos = [], 0
-        for i, (lo, hi) in enumerate(ranges):
-            for a0, a1 in piece_grid(int(lo), int(hi)):
-                pieces.append((i, a0, a1, pos + a0 - int(lo)))
+        segments, pos = [], 0
+        for lo, hi in ranges:
+            segments.append((int(lo), int(hi), pos))
             pos += int(hi) - int(lo)
-
-        def work(piece):
-            i, lo, hi, at = piece
-            for j, (a, b) in enumerate(ab):
-                self._half.fill_piece(lo, hi, a[i], b[i], out[j, at:at + hi - lo])
-
-        def pixels(piece, threads):
-            _, lo, hi, at = piece
-            for j in range(nd):
-                hb.ang2pix(out[j, at:at + hi - lo, :2], out=pixel_out[j, at:at + hi - lo], nthreads=threads)
-
-        run_pieces(work, pixels, pieces, int(nthreads) if nthreads else (os.cpu_count() or 1))
+        threads = int(nthreads) if nthreads else (os.cpu_count() or 1)
+        for j, d in enumerate(detectors):
+            a, b = self.period_quaternions(periods, d)
+            self._held_into(segments, a, b, out[j], int(pixel_nside), pixel_out[j], threads)

@@ -25,98 +25,10 @@ import math
 import numba
 import numpy as np
 
+from ...scan.pointing_kernels import ATAN_COEFFS, atan2_fast, ring_pixel, ring_pixels
+
 __all__ = ["ATAN_COEFFS", "BLOCK", "atan2_fast", "ring_pixel", "ring_pixels", "lagrange_stencils", "stencil_values",
            "value_stats", "bin_circle_pieces"]
-
-_TAN_PI_8 = math.tan(math.pi / 8.0)
-
-
-def _atan_coefficients(degree: int = 10) -> tuple[float, ...]:
-    """atan(x) = x P(x^2) on |x| <= tan(pi/8): least-squares P of ``degree`` on 400 Chebyshev nodes in x^2.
-
-    Max error 2.8e-16 over the interval (rounding), checked by ``tests/test_one_pass.py``; highest power first.
-    """
-    z_max = _TAN_PI_8 ** 2
-    z = 0.5 * z_max * (1.0 - np.cos(np.pi * (np.arange(400) + 0.5) / 400))
-    x = np.sqrt(z)
-    return tuple(float(c) for c in np.polynomial.polynomial.polyfit(z, np.arctan(x) / x, degree)[::-1])
-
-
-#: Horner coefficients (highest power of x^2 first) of atan(x) / x on |x| <= tan(pi/8)
-ATAN_COEFFS = _atan_coefficients()
-_C = ATAN_COEFFS
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def atan2_fast(y: float, x: float) -> float:
-    """atan2(y, x) in (-pi, pi], radians, within a few ulp of pi of libm's; branch-free (it vectorises).
-
-    With m = min(|x|, |y|), M = max(|x|, |y|): atan(m / M) directly when m <= tan(pi/8) M, else
-    pi/4 + atan((m - M) / (m + M)); one division either way.  atan2(0, 0) = 0, and a y of -0 counts as
-    +0 (atan2(-0, -1) = +pi, not libm's -pi: the same direction once phi is wrapped to [0, 2 pi)).
-    """
-    ax, ay = abs(x), abs(y)
-    mn, mx = min(ax, ay), max(ax, ay)
-    big = mn > _TAN_PI_8 * mx
-    num = mn - mx if big else mn
-    den = mn + mx if big else mx
-    t = num / den if den > 0.0 else 0.0
-    z = t * t
-    p = ((((((((((_C[0] * z + _C[1]) * z + _C[2]) * z + _C[3]) * z + _C[4]) * z + _C[5]) * z + _C[6]) * z
-             + _C[7]) * z + _C[8]) * z + _C[9]) * z + _C[10])
-    a = t * p + (0.25 * math.pi if big else 0.0)
-    a = 0.5 * math.pi - a if ay > ax else a
-    a = math.pi - a if x < 0.0 else a
-    return -a if y < 0.0 else a
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def ring_pixel(r1: float, r2: float, sin_phi: float, cos_phi: float, nside: int) -> int:
-    """HEALPix RING pixel of the direction cos theta = (r1 - r2) / (r1 + r2), phi = atan2(sin_phi, cos_phi).
-
-    r1 = cos^2(theta/2), r2 = sin^2(theta/2) up to a common positive factor (for a pointing's
-    quaternion, w^2 + z^2 and x^2 + y^2), so that 1 - |cos theta| = 2 min(r1, r2) / (r1 + r2) keeps its
-    precision at the poles; ``sin_phi``, ``cos_phi`` up to a common positive factor.  Both zones are
-    computed and one selected (no branch: the loop that calls it vectorises).  No integer division.
-    """
-    inv = 1.0 / (r1 + r2)
-    z = (r1 - r2) * inv
-    za = abs(z)
-    phi = atan2_fast(sin_phi, cos_phi)
-    phi = phi + 2.0 * math.pi if phi < 0.0 else phi
-    tt = phi * (2.0 / math.pi)
-    tt = tt - 4.0 if tt >= 4.0 else tt
-    # equatorial zone, |z| <= 2/3
-    nl4 = 4 * nside
-    t1 = nside * (0.5 + tt)
-    t2 = nside * z * 0.75
-    jp = int(math.floor(t1 - t2))
-    jm = int(math.floor(t1 + t2))
-    ir = nside + 1 + jp - jm
-    ip = (jp + jm - nside + (1 - (ir & 1)) + 1) >> 1  # floor division by 2, negative values included
-    ip = ip - nl4 if ip >= nl4 else (ip + nl4 if ip < 0 else ip)
-    equatorial = 2 * nside * (nside - 1) + (ir - 1) * nl4 + ip
-    # polar caps
-    tmp = nside * math.sqrt(6.0 * min(r1, r2) * inv)  # nside sqrt(3 (1 - |z|))
-    ntt = min(math.floor(tt), 3.0)
-    tp = tt - ntt
-    jpp = int(math.floor(tp * tmp))
-    jmp = int(math.floor((1.0 - tp) * tmp))
-    irp = jpp + jmp + 1
-    ipp = int(math.floor(tt * irp))
-    ipp = ipp - 4 * irp if ipp >= 4 * irp else ipp
-    polar = 2 * irp * (irp - 1) + ipp if z > 0.0 else 12 * nside * nside - 2 * irp * (irp + 1) + ipp
-    return equatorial if za <= 2.0 / 3.0 else polar
-
-
-@numba.njit(cache=True, error_model="numpy")
-def ring_pixels(r1, r2, sin_phi, cos_phi, nside: int):
-    """:func:`ring_pixel` of arrays (n,): int64 (n,)."""
-    out = np.empty(r1.shape[0], dtype=np.int64)
-    for i in range(r1.shape[0]):
-        out[i] = ring_pixel(r1[i], r2[i], sin_phi[i], cos_phi[i], nside)
-    return out
-
 
 #: samples per block of :func:`bin_circle_pieces`: its per-sample temporaries (~100 bytes each) stay in L1
 BLOCK = 256
