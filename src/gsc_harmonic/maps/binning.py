@@ -16,6 +16,8 @@ import healpy as hp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .pixel_sums import add_at_pixels, count_at_pixels
+
 logger = logging.getLogger(__name__)
 
 __all__ = ["UNSEEN", "spin_sum", "bin_streams", "mean_maps", "RunningMaps", "coadd", "pixel_of_pointing"]
@@ -123,8 +125,9 @@ def bin_streams(
         already summed into it (a caller that folded the spins itself, see
         :func:`spin_sum`); hits count ``repeat`` per sample.  Ignored with ``fold``.
     workers : concurrent.futures.Executor, optional
-        Bin the streams as parallel tasks (``numpy.bincount`` releases the
-        GIL); each task's arithmetic does not depend on the threads.
+        Bin the streams as parallel tasks (the compiled sums of
+        :mod:`~gsc_harmonic.maps.pixel_sums` release the GIL); each task's
+        arithmetic does not depend on the threads.
     out : ndarray of float64, shape (len(streams), npix), optional
         Where the sums are written.
 
@@ -135,19 +138,22 @@ def bin_streams(
     hits : ndarray of int64, shape (npix,)
         Number of samples per pixel, times ``weight``.
     """
-    bins = pixels if fold is None else pixels.reshape(fold)[:, 0, :].ravel()
+    bins = np.asarray(pixels if fold is None else pixels.reshape(fold)[:, 0, :].ravel())
     sums = np.empty((len(streams), npix)) if out is None else out
 
     def one(j: int) -> None:
-        v = spin_sum(streams[j], fold)
-        s = np.bincount(bins, weights=v, minlength=npix)
-        sums[j] = weight * s if weight != 1 else s
+        # numpy.bincount's sums, bit for bit, without its range pass and allocation (maps.pixel_sums)
+        sums[j] = 0.0
+        add_at_pixels(bins, spin_sum(streams[j], fold), sums[j])
+        if weight != 1:
+            sums[j] *= weight
 
     futures = [workers.submit(one, j) for j in range(len(streams))] if workers is not None else []
-    h = np.bincount(bins, minlength=npix)
+    h = np.zeros(npix, dtype=np.int64)
+    count_at_pixels(bins, h)
     spins = fold[1] if fold is not None else int(repeat)
     h = h * spins if spins != 1 else h
-    hits = (weight * h if weight != 1 else h).astype(np.int64, copy=False)
+    hits = weight * h if weight != 1 else h
     if workers is None:
         for j in range(len(streams)):
             one(j)

@@ -7,7 +7,8 @@ pointing (theta, phi, psi) is that of :mod:`gsc_harmonic.scan.quaternions` (R = 
 R_z(psi); docs/conventions.md, "Fast pointing"):
 
 * theta = 2 atan2(|(x, y)|, |(w, z)|), in [0, pi];
-* with a = atan2(z, w), b = atan2(x, y): phi = a - b wrapped to [0, 2 pi), psi = a + b wrapped to [-pi, pi),
+* with a = atan2(z, w), b = atan2(x, y): phi = a - b wrapped to [0, 2 pi] (2 pi only by rounding), psi = a + b
+  wrapped to [-pi, pi),
 
 the formulas of :func:`~gsc_harmonic.scan.quaternions.quaternion_to_pointing` (numpy), with the
 arctangent :func:`atan2_fast` (within 4 ulp of pi of libm's) in place of libm's: the angles agree to

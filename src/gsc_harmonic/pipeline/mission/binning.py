@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...maps.binning import bin_streams, mean_maps, spin_sum
+from ...maps.pixel_sums import value_stats
 from ...maps.pol_binning import POL_RCOND_THRESHOLD, bin_pol_streams
 from ..polarization import PolMaps
 from .chunking import ChunkPlan
@@ -48,10 +49,14 @@ def stream_stats(g: NDArray, folded: NDArray, weight: int = 1) -> tuple[float, .
     """(min, max, sum, sum of squares) of the time line a stream stands for (K, K, K, K²).
 
     ``folded`` is ``g`` with the spins of each period summed (:func:`~gsc_harmonic.maps.binning.spin_sum`;
-    ``g`` itself without repetition); the sums count each sample ``weight`` times.
+    ``g`` itself without repetition); the sums count each sample ``weight`` times.  One compiled pass
+    over ``g`` (:func:`~gsc_harmonic.maps.pixel_sums.value_stats`), and the sum over ``folded`` when it
+    is another array (the same sum, in the order the maps add it).
     """
-    # einsum, not np.dot: a BLAS dot wakes OpenBLAS threads that then spin and slow the next interpolation down
-    return (float(g.min()), float(g.max()), weight * float(np.sum(folded)), weight * float(np.einsum("i,i->", g, g)))
+    lo, hi, total, squares = value_stats(g)
+    if folded is not g:
+        total = float(np.sum(folded))
+    return float(lo), float(hi), weight * float(total), weight * float(squares)
 
 
 def bin_chunk(plan: ChunkPlan, c: int, pix: NDArray[np.int64], sig: Sequence[dict[str, NDArray]],

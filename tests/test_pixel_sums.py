@@ -1,0 +1,93 @@
+"""The compiled per-pixel sums and stream statistics (maps.pixel_sums) against numpy's bincount and reductions."""
+import numpy as np
+import pytest
+
+from gsc_harmonic.maps.binning import bin_streams
+from gsc_harmonic.maps.pixel_sums import add_at_pixels, count_at_pixels, value_stats
+from gsc_harmonic.pipeline.mission.binning import stream_stats
+
+
+@pytest.fixture
+def stream():
+    rng = np.random.default_rng(11)
+    n, npix = 100_003, 3072
+    # pixels along a scan: runs of neighbours, every pixel hit many times, so the order of the sums matters
+    pix = ((np.cumsum(rng.integers(0, 3, n)) * 7) % npix).astype(np.int64)
+    return pix, rng.normal(size=n) * np.exp(rng.uniform(-5, 5, n)), npix
+
+
+def test_sums_are_bincounts_bit_for_bit(stream):
+    pix, v, npix = stream
+    out = np.zeros(npix)
+    add_at_pixels(pix, v, out)
+    # the same order of additions (sample after sample from zero): the same bits, not merely close
+    np.testing.assert_array_equal(out, np.bincount(pix, weights=v, minlength=npix))
+    hits = np.zeros(npix, dtype=np.int64)
+    count_at_pixels(pix, hits)
+    np.testing.assert_array_equal(hits, np.bincount(pix, minlength=npix))
+    # float32 values are summed in float64, as bincount casts its weights
+    out32 = np.zeros(npix)
+    add_at_pixels(pix, v.astype(np.float32), out32)
+    np.testing.assert_array_equal(out32, np.bincount(pix, weights=v.astype(np.float32), minlength=npix))
+
+
+def test_bin_streams_weight_fold_and_threads_keep_the_bits(stream):
+    from concurrent.futures import ThreadPoolExecutor
+
+    pix, v, npix = stream
+    n = 3 * 5 * 6000  # three periods of five spins of 6000 samples
+    pix, v = np.tile(pix[:6000], 15), v[:n]
+    fold = (3, 5, 6000)
+    with ThreadPoolExecutor(2) as pool:
+        sums, hits = bin_streams(pix, [v, 2.0 * v], npix, weight=4, fold=fold, workers=pool)
+    folded = v.reshape(fold).sum(1).ravel()
+    bins = pix.reshape(fold)[:, 0, :].ravel()
+    np.testing.assert_array_equal(sums[0], 4 * np.bincount(bins, weights=folded, minlength=npix))
+    np.testing.assert_array_equal(sums[1], 4 * np.bincount(bins, weights=2.0 * folded, minlength=npix))
+    np.testing.assert_array_equal(hits, 4 * 5 * np.bincount(bins, minlength=npix))
+
+
+@pytest.mark.parametrize("bad", [-1, 3072])
+def test_pixels_outside_the_map_are_refused_by_name(stream, bad):
+    pix, v, npix = stream
+    pix = pix.copy()
+    pix[777] = bad
+    with pytest.raises(ValueError, match=f"pixel index {bad} at sample 777 is outside \\[0, {npix}\\)"):
+        add_at_pixels(pix, v, np.zeros(npix))
+    with pytest.raises(ValueError, match="at sample 777"):
+        count_at_pixels(pix, np.zeros(npix, dtype=np.int64))
+    with pytest.raises(ValueError, match="at sample 777"):
+        bin_streams(pix, [v], npix)
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 4, 5, 100_003])
+def test_stats_are_numpys_reductions(stream, n):
+    _, v, _ = stream
+    g = v[:n]
+    st = value_stats(g)
+    if n == 0:
+        assert st[0] == np.inf and st[1] == -np.inf and st[2] == 0.0 and st[3] == 0.0
+        return
+    assert st[0] == g.min() and st[1] == g.max()
+    # four partial sums against numpy's pairwise ones: both within n ulp of the sum of |g| (a bound for
+    # any order of additions); the values span e^+-5, so a dropped partial sum would miss by far more
+    scale = np.finfo(float).eps * n
+    assert abs(st[2] - np.sum(g)) <= scale * np.sum(np.abs(g))
+    assert abs(st[3] - np.sum(g * g)) <= scale * np.sum(g * g)
+
+
+def test_stats_say_nan():
+    g = np.arange(10.0)
+    g[6] = np.nan
+    assert np.all(np.isnan(value_stats(g)))
+
+
+def test_stream_stats_weights_and_fold():
+    rng = np.random.default_rng(2)
+    g = rng.normal(size=(2, 3, 50))
+    folded = g.sum(1).ravel()
+    lo, hi, total, squares = stream_stats(g.ravel(), folded, weight=7)
+    assert lo == g.min() and hi == g.max()
+    np.testing.assert_allclose([total, squares], [7 * g.sum(), 7 * np.sum(g * g)], rtol=1e-13)
+    # without a fold the sum is the stream's own
+    assert stream_stats(g.ravel(), g.ravel())[2] == pytest.approx(g.sum(), rel=1e-13)
