@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from gsc_harmonic.maps.binning import bin_streams
-from gsc_harmonic.maps.pixel_sums import add_at_pixels, count_at_pixels, value_stats
+from gsc_harmonic.maps.pixel_sums import add_streams_at_pixels, count_at_pixels, value_stats
 from gsc_harmonic.pipeline.mission.binning import stream_stats
 
 
@@ -18,17 +18,37 @@ def stream():
 
 def test_sums_are_bincounts_bit_for_bit(stream):
     pix, v, npix = stream
-    out = np.zeros(npix)
-    add_at_pixels(pix, v, out)
+    out, hits = np.zeros((1, npix)), np.zeros(npix, dtype=np.int64)
+    add_streams_at_pixels(pix, [v], out, hits)
     # the same order of additions (sample after sample from zero): the same bits, not merely close
-    np.testing.assert_array_equal(out, np.bincount(pix, weights=v, minlength=npix))
-    hits = np.zeros(npix, dtype=np.int64)
-    count_at_pixels(pix, hits)
+    np.testing.assert_array_equal(out[0], np.bincount(pix, weights=v, minlength=npix))
     np.testing.assert_array_equal(hits, np.bincount(pix, minlength=npix))
-    # float32 values are summed in float64, as bincount casts its weights
-    out32 = np.zeros(npix)
-    add_at_pixels(pix, v.astype(np.float32), out32)
-    np.testing.assert_array_equal(out32, np.bincount(pix, weights=v.astype(np.float32), minlength=npix))
+    counts = np.zeros(npix, dtype=np.int64)
+    count_at_pixels(pix, counts)
+    np.testing.assert_array_equal(counts, hits)
+    # float32 values are summed in float64, as bincount casts its weights; a strided view is read as it is
+    out32 = np.zeros((2, npix))
+    add_streams_at_pixels(pix[::2], [v[::2].astype(np.float32), v[::2]], out32, np.zeros(npix, dtype=np.int64))
+    np.testing.assert_array_equal(out32[0], np.bincount(pix[::2], weights=v[::2].astype(np.float32), minlength=npix))
+    np.testing.assert_array_equal(out32[1], np.bincount(pix[::2], weights=v[::2], minlength=npix))
+
+
+def test_streams_in_one_pass_are_bincounts_bit_for_bit(stream):
+    pix, v, npix = stream
+    streams = [v, v[::-1].copy(), 3.0 * v]
+    sums, hits = np.full((3, npix), 0.0), np.zeros(npix, dtype=np.int64)
+    add_streams_at_pixels(pix, streams, sums, hits)
+    for r, x in enumerate(streams):
+        np.testing.assert_array_equal(sums[r], np.bincount(pix, weights=x, minlength=npix))
+    np.testing.assert_array_equal(hits, np.bincount(pix, minlength=npix))
+    # streams of different dtypes are summed in float64 alike
+    mixed, h2 = np.zeros((2, npix)), np.zeros(npix, dtype=np.int64)
+    add_streams_at_pixels(pix, [v, v.astype(np.float32)], mixed, h2)
+    np.testing.assert_array_equal(mixed[1], np.bincount(pix, weights=v.astype(np.float32), minlength=npix))
+    # no stream: the hits alone
+    h3 = np.zeros(npix, dtype=np.int64)
+    add_streams_at_pixels(pix, [], np.zeros((0, npix)), h3)
+    np.testing.assert_array_equal(h3, hits)
 
 
 def test_bin_streams_weight_fold_and_threads_keep_the_bits(stream):
@@ -53,9 +73,11 @@ def test_pixels_outside_the_map_are_refused_by_name(stream, bad):
     pix = pix.copy()
     pix[777] = bad
     with pytest.raises(ValueError, match=f"pixel index {bad} at sample 777 is outside \\[0, {npix}\\)"):
-        add_at_pixels(pix, v, np.zeros(npix))
+        add_streams_at_pixels(pix, [v], np.zeros((1, npix)), np.zeros(npix, dtype=np.int64))
     with pytest.raises(ValueError, match="at sample 777"):
         count_at_pixels(pix, np.zeros(npix, dtype=np.int64))
+    with pytest.raises(ValueError, match="at sample 777"):
+        add_streams_at_pixels(pix, [v, v], np.zeros((2, npix)), np.zeros(npix, dtype=np.int64))
     with pytest.raises(ValueError, match="at sample 777"):
         bin_streams(pix, [v], npix)
 

@@ -252,9 +252,9 @@ def test_threads_and_chunk_boundaries_do_not_change_pointing():
 
 
 @pytest.mark.parametrize("motion", ["stepped", "continuous"])
-def test_pixels_on_a_second_thread_equal_the_serial_ones_and_healpy(motion):
-    # 5.3 Hz, phases that never repeat: every sample computed, in 4+ pieces of 2**14, whose pixels go to a
-    # second thread with nthreads=2 (phase_pieces.run_pieces); the same bits as on one thread, and the
+def test_pointing_and_pixels_on_two_threads_equal_the_serial_ones_and_healpy(motion):
+    # 5.3 Hz, phases that never repeat: every sample computed, in 4+ pieces of 2**14, shared out to two
+    # threads with nthreads=2 (phase_pieces.run_ranges); the same bits as on one thread, and the
     # pixels are healpy's.  k0 starts inside a piece, k1 ends inside one.
     scan = _small(sample_rate=5.3123, mission_duration=6 * 3600.0, pointing_period=3600.0, axis_motion=motion)
     det = scan.detectors[0]

@@ -16,7 +16,7 @@ import healpy as hp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .pixel_sums import add_at_pixels, count_at_pixels
+from .pixel_sums import add_streams_at_pixels
 
 logger = logging.getLogger(__name__)
 
@@ -125,9 +125,10 @@ def bin_streams(
         already summed into it (a caller that folded the spins itself, see
         :func:`spin_sum`); hits count ``repeat`` per sample.  Ignored with ``fold``.
     workers : concurrent.futures.Executor, optional
-        Bin the streams as parallel tasks (the compiled sums of
-        :mod:`~gsc_harmonic.maps.pixel_sums` release the GIL); each task's
-        arithmetic does not depend on the threads.
+        Fold the streams' spins as parallel tasks; the sums are one compiled
+        pass over the samples (:func:`~gsc_harmonic.maps.pixel_sums.add_streams_at_pixels`,
+        which releases the GIL, so callers may bin several detectors on threads).
+        The arithmetic does not depend on the threads.
     out : ndarray of float64, shape (len(streams), npix), optional
         Where the sums are written.
 
@@ -141,24 +142,20 @@ def bin_streams(
     bins = np.asarray(pixels if fold is None else pixels.reshape(fold)[:, 0, :].ravel())
     sums = np.empty((len(streams), npix)) if out is None else out
 
-    def one(j: int) -> None:
-        # numpy.bincount's sums, bit for bit, without its range pass and allocation (maps.pixel_sums)
-        sums[j] = 0.0
-        add_at_pixels(bins, spin_sum(streams[j], fold), sums[j])
-        if weight != 1:
-            sums[j] *= weight
-
-    futures = [workers.submit(one, j) for j in range(len(streams))] if workers is not None else []
+    # the folds of the streams, as parallel tasks with workers
+    if workers is not None and fold is not None and len(streams) > 1:
+        folded = list(workers.map(lambda v: spin_sum(v, fold), streams))
+    else:
+        folded = [spin_sum(v, fold) for v in streams]
+    # numpy.bincount's sums, bit for bit, in one compiled pass over the samples (maps.pixel_sums)
+    sums[...] = 0.0
     h = np.zeros(npix, dtype=np.int64)
-    count_at_pixels(bins, h)
+    add_streams_at_pixels(bins, folded, sums, h)
+    if weight != 1:
+        sums *= weight
     spins = fold[1] if fold is not None else int(repeat)
     h = h * spins if spins != 1 else h
     hits = weight * h if weight != 1 else h
-    if workers is None:
-        for j in range(len(streams)):
-            one(j)
-    for fut in futures:
-        fut.result()
     return sums, hits
 
 

@@ -1,9 +1,10 @@
 """Compiled (numba) per-pixel sums and stream statistics: what ``numpy.bincount`` and four reductions did.
 
-``numpy.bincount`` checks its bins' range and allocates its result on every call (3.6 ns per sample with
-weights, 2.0 without, on the project's 2-core machine; 1.9 and 1.2 for these loops,
-2.8e6 samples, nside 128).  The sums are made in the same order (sample after sample, from zero), so
-they are bincount's bits.  The kernels release the GIL, so streams binned on threads run in parallel.
+``numpy.bincount`` checks its bins' range and allocates its result on every call, one stream at a time
+(3.6 ns per sample with weights, 2.0 without, on the project's 2-core machine, 2.8e6 samples, nside
+128); here all of a detector's streams and its hits take one pass.  The sums are made in the same
+order (sample after sample, from zero), so they are bincount's bits.  The kernels release the GIL, so
+detectors binned on threads run in parallel.
 """
 from __future__ import annotations
 
@@ -11,18 +12,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["add_at_pixels", "count_at_pixels", "value_stats"]
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _add(bins, values, out) -> int:
-    npix = out.shape[0]
-    for i in range(bins.shape[0]):
-        p = bins[i]
-        if p < 0 or p >= npix:
-            return i
-        out[p] += values[i]
-    return -1
+__all__ = ["add_streams_at_pixels", "count_at_pixels", "value_stats"]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -36,23 +26,53 @@ def _count(bins, out) -> int:
     return -1
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _add_streams(bins, streams, sums, hits) -> int:
+    npix = hits.shape[0]
+    for i in range(bins.shape[0]):
+        p = bins[i]
+        if p < 0 or p >= npix:
+            return i
+        hits[p] += 1
+        for r in range(len(streams)):
+            sums[r, p] += streams[r][i]
+    return -1
+
+
 def _refuse(bins: NDArray, bad: int, npix: int) -> None:
     if bad >= 0:
         raise ValueError(f"pixel index {int(bins[bad])} at sample {bad} is outside [0, {npix})")
 
 
-def add_at_pixels(bins: NDArray[np.integer], values: NDArray, out: NDArray[np.float64]) -> None:
-    """out[bins[i]] += values[i] for every i, in order (``numpy.bincount(bins, values)``'s bits when out is zero).
+def add_streams_at_pixels(bins: NDArray[np.integer], streams, sums: NDArray[np.float64],
+                          hits: NDArray[np.int64]) -> None:
+    """sums[r, bins[i]] += streams[r][i] for every stream r and sample i, and hits[bins[i]] += 1, in one pass.
 
-    Raises ValueError, naming the sample, for a bin outside [0, len(out)) (``out`` then holds the
+    Row r is ``numpy.bincount(bins, streams[r])``, bit for bit (the same additions in the same order,
+    from zero), when ``sums`` and ``hits`` start at zero.  One pass, not one per stream: where
+    neighbouring samples share a pixel each addition waits for the previous one's store (~2 ns per
+    sample and stream here), and one pass overlaps the streams' chains (3.1 ns per sample for three
+    streams and the hits, against 7.0 for separate passes on two threads; 2.8e6 samples, nside 32).
+    ``streams``: a sequence of (n,) arrays, summed in float64 (made contiguous, and cast to float64
+    unless they share a dtype, only where they are not already).
+
+    Raises ValueError, naming the sample, for a bin outside [0, len(hits)) (the sums then hold the
     samples before it).
     """
-    _refuse(bins, _add(bins, values, out), out.shape[0])
+    streams = [np.asarray(v) for v in streams]
+    dtypes = {v.dtype for v in streams}
+    dtype = dtypes.pop() if len(dtypes) == 1 else np.float64
+    # one array type for all (dtype and layout): the kernel indexes them as one tuple; no copy when they are
+    streams = tuple(np.ascontiguousarray(v, dtype=dtype) for v in streams)
+    if not streams:
+        count_at_pixels(bins, hits)
+        return
+    _refuse(bins, _add_streams(bins, streams, sums, hits), hits.shape[0])
 
 
 def count_at_pixels(bins: NDArray[np.integer], out: NDArray[np.int64]) -> None:
     """out[bins[i]] += 1 for every i (``numpy.bincount(bins)`` when out is zero); bins checked as in
-    :func:`add_at_pixels`."""
+    :func:`add_streams_at_pixels`."""
     _refuse(bins, _count(bins, out), out.shape[0])
 
 

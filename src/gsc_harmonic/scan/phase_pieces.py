@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from .quaternions import quaternion_to_pointing
 
-__all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "run_pieces", "run_ranges", "spin_phase", "tile_into",
+__all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "run_ranges", "spin_phase", "tile_into",
            "whole_number"]
 
 #: samples per piece: the ~10 temporaries of a piece stay in cache (much faster than pieces of 2**17)
@@ -44,34 +44,6 @@ def pieces(lo: int, hi: int) -> Iterator[tuple[int, int]]:
         b = min(int(hi), a - a % PIECE + PIECE)
         yield a, b
         a = b
-
-
-def run_pieces(compute: Callable, pixels: Callable | None, items: Sequence, nthreads: int) -> None:
-    """``compute(item)`` for every item, in order, on the calling thread; then ``pixels(item)``.
-
-    The pieces' numpy work stays on one thread: its calls are short (2**14 samples), and spread
-    over two Python threads they contended for the GIL and ran slower than on one
-    (``validate/benchmark_pointing.py``, 2.8e6 samples, 2026-12-16: 32.5123 Hz stepped axis 26.6 ns
-    per sample on one thread, 31.6-32.8 on two; continuous axis 50.2 against 61.5-63.0).  With
-    ``nthreads`` > 1 the pixels of each piece go to a second thread as soon as it is computed
-    (``ducc0.healpix`` releases the GIL), overlapping the numpy work of the next piece; ``pixels``
-    gets the threads it may use besides.  With pixels, two threads took as long as before
-    (37.9-40.8 ns per sample before, 37.7-39.1 after, stepped; the continuous axis within its
-    noise).  The results do not depend on the threads.
-    """
-    if pixels is None or nthreads <= 1 or len(items) <= 1:
-        for item in items:
-            compute(item)
-            if pixels is not None:
-                pixels(item, 1)
-        return
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        futures = []
-        for item in items:
-            compute(item)
-            futures.append(pool.submit(pixels, item, nthreads - 1))
-        for fut in futures:
-            fut.result()
 
 
 def run_ranges(work: Callable[[int, int], None], n: int, nthreads: int) -> None:
@@ -148,6 +120,10 @@ def spin_phase(k: NDArray[np.int64], nu: float) -> NDArray[np.float64]:
 
 class HalfPhase:
     """cos(omega/2), sin(omega/2) of a time line's samples, and the held-axis pointing built on them.
+
+    :meth:`held_piece` and :attr:`kernel_table` feed the compiled pointing
+    (:mod:`~gsc_harmonic.scan.pointing_kernels`); :meth:`fill_piece` is the same pointing in numpy
+    (``quaternion_to_pointing``), the reference its tests compare with.
 
     Parameters
     ----------
@@ -255,8 +231,3 @@ class HalfPhase:
             return int(lo) % self.whole, a, b
         start, ch, sh = self.piece_start(lo, hi)
         return int(lo) - start, ch * a + sh * b, ch * b - sh * a
-
-    def fill_samples(self, lo: int, hi: int, a: NDArray, b: NDArray, out: NDArray) -> None:
-        """:meth:`fill_piece` over any lo <= k < hi, piece by piece."""
-        for p0, p1 in pieces(lo, hi):
-            self.fill_piece(p0, p1, a, b, out[p0 - lo:p1 - lo])

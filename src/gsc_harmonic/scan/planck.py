@@ -347,11 +347,11 @@ class PlanckScan:
         "Planck-like scan").  Continuous axis:
         the same quaternion form with the axis's (A, B) interpolated between knots.  With
         ``pixel_nside`` and ``pixel_out`` (int64, (k1 - k0,)), also the RING pixel of
-        each beam centre (``ducc0.healpix``, the same as ``healpy.ang2pix``), computed
-        piece by piece while the pointing is in cache.  ``nthreads``: where the phases repeat,
-        threads over the periods; where they do not, the pieces' numpy work stays on the calling
-        thread and, with ``nthreads`` > 1, their pixels are computed on a second thread meanwhile
-        (:func:`~gsc_harmonic.scan.phase_pieces.run_pieces`).  The bits do not depend on it.
+        each beam centre.  Angles and pixels come from the quaternions in one compiled pass
+        (:mod:`~gsc_harmonic.scan.pointing_kernels`: ``quaternion_to_pointing``'s angles to ~1e-15 rad,
+        ``healpy.ang2pix``'s pixels of them but where that rounding falls on a pixel edge).
+        ``nthreads``: where the phases repeat, threads over the periods; where they do not, over
+        contiguous shares of the pieces.  The bits do not depend on it.
         """
         k0, k1 = int(k0), int(k1)
         if not 0 <= k0 <= k1:

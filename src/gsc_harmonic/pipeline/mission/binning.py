@@ -94,15 +94,26 @@ def bin_chunk(plan: ChunkPlan, c: int, pix: NDArray[np.int64], sig: Sequence[dic
             fut.result()
     if plan.polarized and psi is None:
         raise ValueError("bin_chunk: a polarized plan needs the chunk's psi")
-    binned = []
+    bins_of = []
     for i in range(n_det):
         p = pix[i * m:(i + 1) * m]
-        bins = p if fold is None else p.reshape(fold)[:, 0, :].ravel()
-        _, hits[i] = bin_streams(bins, [folded[i, j] for j in range(n_reg)], plan.npix, weight=weight,
-                                 repeat=spins, workers=workers, out=sums[i])
-        if plan.polarized:
+        bins_of.append(p if fold is None else p.reshape(fold)[:, 0, :].ravel())
+
+    def bin_one(i: int) -> None:
+        _, hits[i] = bin_streams(bins_of[i], [folded[i, j] for j in range(n_reg)], plan.npix, weight=weight,
+                                 repeat=spins, out=sums[i])
+
+    if workers is None or n_det == 1:
+        for i in range(n_det):
+            bin_one(i)
+    else:  # one compiled pass per detector (it releases the GIL)
+        for fut in [workers.submit(bin_one, i) for i in range(n_det)]:
+            fut.result()
+    binned = []
+    if plan.polarized:
+        for i in range(n_det):
             q = psi[i * m:(i + 1) * m]
-            binned.append((bins, q if fold is None else q.reshape(fold)[:, 0, :].ravel()))
+            binned.append((bins_of[i], q if fold is None else q.reshape(fold)[:, 0, :].ravel()))
     if not plan.polarized:
         return Increment(sums, hits, stats)
     pol_ata, pol_atd = _pol_sums(plan, binned, [[folded[i, j] for j in range(n_reg)] for i in range(n_det)],
