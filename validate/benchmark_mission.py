@@ -26,6 +26,9 @@ Parts (``--only`` picks some):
   Target <= 1 min.
 * ``threads``: samples/s of the reuse-off path with 1 and 2 threads (``--thread-days``).
 * ``length``: samples/s and peak RSS against mission length (``--lengths`` days).
+* ``tod_sizes`` (not in the default set): stored bytes of each region's float32 TOD, gzip (level 1, with
+  shuffle) against none, for the ratio's four cases (32.5, 32.51, 32.5123 Hz stepped, 32.5 Hz continuous),
+  ``--sizes-days`` of one detector: how much the time line's repetition lets gzip save.
 
 Outputs go under ``--tmp`` (default a fresh directory in /tmp) and are deleted afterwards
 unless ``--keep``.
@@ -248,6 +251,37 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     return out
 
 
+def tod_sizes(days: float, tmp: Path) -> dict:
+    """Raw over gzip-compressed bytes of each region's float32 TOD, per case (the ratio's configuration)."""
+    import h5py
+
+    from gsc_harmonic.config import MissionConfig, apply_overrides
+    from gsc_harmonic.convolve.harmonic import HarmonicEngine
+    from gsc_harmonic.pipeline.mission import stream_mission
+    from gsc_harmonic.pipeline.paper_run import build_regions, build_sky, harmonic_settings
+    from gsc_harmonic.scan.from_config import scan_from_config
+
+    cfg = _cfg(days, reuse=False, tod="none")
+    engine = HarmonicEngine(build_sky(cfg.sky), build_regions(cfg.beam), harmonic_settings(cfg))
+    out = {}
+    for rate, motion in ((32.5, "stepped"), (32.51, "stepped"), (32.5123, "stepped"), (32.5, "continuous")):
+        c = apply_overrides(cfg, [f"scan.sample_rate_hz={rate!r}", f"scan.axis_motion={motion!r}"])
+        scan = scan_from_config(replace(c.scan, mission_days=float(days)))
+        det = scan.detectors[0].name
+        stored = {}
+        for comp in ("gzip", "none"):
+            opts = MissionConfig(ring_set_reuse=False, write_tod=True, tod_precision="float32", chunk_periods=24,
+                                 compression=comp)
+            path = tmp / f"sizes_{comp}.h5"
+            stream_mission(scan, engine, path, options=opts, progress=False)
+            with h5py.File(path, "r") as f:
+                stored[comp] = {r: int(f[f"signal/{det}/{r}"].id.get_storage_size()) for r in f[f"signal/{det}"]}
+            path.unlink()
+        out[f"{rate} Hz {motion}"] = {"samples": scan.n_samples, "bytes": stored,
+                                      "raw_over_gzip": {r: stored["none"][r] / stored["gzip"][r] for r in stored["none"]}}
+    return out
+
+
 def _extrapolate(r: dict, days: float) -> dict:
     if abs(days - YEAR_DAYS) < 1e-9:
         return {}
@@ -262,7 +296,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--single", help=argparse.SUPPRESS)
     ap.add_argument("--only", nargs="+", default=["ratio", "year_off", "year_on", "threads", "length"],
-                    choices=["ratio", "year_off", "year_on", "threads", "length"])
+                    choices=["ratio", "year_off", "year_on", "threads", "length", "tod_sizes"])
     ap.add_argument("--days", type=float, default=YEAR_DAYS, help="mission length of the reuse-off runs (days)")
     ap.add_argument("--days-on", type=float, default=YEAR_DAYS, help="mission length of the reuse-on run (days)")
     ap.add_argument("--chunk-on", type=int, nargs="+", default=[24],
@@ -282,6 +316,7 @@ def main() -> None:
                     help="Hz; e.g. 32.51 for phases that do not repeat (every pointing computed)")
     ap.add_argument("--ratio-axis-motion", default="stepped", choices=["stepped", "continuous"])
     ap.add_argument("--thread-days", type=float, default=0.5)
+    ap.add_argument("--sizes-days", type=float, default=0.5, help="mission length of the tod_sizes runs (days)")
     ap.add_argument("--lengths", type=float, nargs="+", default=[0.25, 1.0, 3.0])
     ap.add_argument("--tmp", type=Path, default=None, help="output disk (default: a new directory in /tmp)")
     ap.add_argument("--keep", action="store_true")
@@ -370,6 +405,12 @@ def main() -> None:
                 save()
                 print(f"[threads={nt}, {args.thread_days} d, maps only] {r['samples_per_s'] / 1e6:.2f} M samples/s, "
                       f"set-up {r['setup_s']:.1f} s", flush=True)
+        if "tod_sizes" in args.only:
+            report["tod_sizes"] = tod_sizes(args.sizes_days, tmp)
+            save()
+            for case, r in report["tod_sizes"].items():
+                print(f"[tod sizes, {args.sizes_days} d, float32] {case}: raw / gzip "
+                      + ", ".join(f"{k} {v:.2f}" for k, v in r["raw_over_gzip"].items()), flush=True)
         if "length" in args.only:
             report["length"] = {}
             for d in args.lengths:

@@ -481,9 +481,9 @@ class PlanckScan:
             rot.append((ch, sh))
         table, rot = np.array(rows, dtype=np.int64), np.array(rot, dtype=np.float64)
         pix = pixel_out if nside > 0 else np.empty(0, dtype=np.int64)
-        run_ranges(lambda p0, p1: knot_pointing(table, rot, tab_c, tab_s, start, step, j0, j1 - 1,
-                                                float(self.sample_rate), float(dt), nside, out, pix, p0, p1),
-                   len(rows), nthreads)
+        per_sample = 1.0 / (float(self.sample_rate) * float(dt))  # knots per sample
+        run_ranges(lambda p0, p1: knot_pointing(table, rot, tab_c, tab_s, start, step, j0, j1 - 1, per_sample,
+                                                nside, out, pix, p0, p1), len(rows), nthreads)
 
     @functools.cached_property
     def _half(self) -> HalfPhase:

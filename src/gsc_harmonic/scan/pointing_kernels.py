@@ -207,13 +207,15 @@ def held_pointing(pieces, ab, tab_c, tab_s, nside: int, out, pix, lo_piece: int,
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def knot_pointing(pieces, rot, tab_c, tab_s, start, step, knot0: int, knot_last: int, rate: float, dt: float,
+def knot_pointing(pieces, rot, tab_c, tab_s, start, step, knot0: int, knot_last: int, knots_per_sample: float,
                   nside: int, out, pix, lo_piece: int, hi_piece: int) -> None:
     """Pointing (and pixels) of pieces lo_piece ... hi_piece - 1 of a continuously moving axis.
 
-    Sample k at t = k / ``rate`` (s) lies between knots j = min(floor(t / dt), ``knot_last``) and j + 1,
-    at f = t / dt - j; its axis quaternions are A = start[a] + f step[a] (a = 0 ... 3: w, x, y, z) and
-    B = start[4 + a] + f step[4 + a], at column j - ``knot0``; q = cos(omega/2) A + sin(omega/2) B with
+    Sample k lies at x = k ``knots_per_sample`` = t / dt knots (t = k / f_s, dt the knot spacing; one
+    multiplication, not two divisions: 18 against 22 ns per sample on one thread, x within an ulp),
+    between knots j = floor(x), clamped to [``knot0``, ``knot_last``], and j + 1, at f = x - j.  Its
+    axis quaternions are A = start[a] + f step[a] (a = 0 ... 3: w, x, y, z) and B = start[4 + a] +
+    f step[4 + a], at column j - ``knot0``; q = cos(omega/2) A + sin(omega/2) B with
     cos(omega/2) = c_j ch - s_j sh, sin(omega/2) = c_j sh + s_j ch (c_j, s_j = tab_c, tab_s at j0 + i,
     :meth:`~gsc_harmonic.scan.phase_pieces.HalfPhase.kernel_piece`).  Otherwise as :func:`held_pointing`.
 
@@ -235,8 +237,8 @@ def knot_pointing(pieces, rot, tab_c, tab_s, start, step, knot0: int, knot_last:
         for b0 in range(0, n_piece, BLOCK):
             n = min(BLOCK, n_piece - b0)
             for i in range(n):
-                x = (float(k0 + b0 + i) / rate) / dt
-                j = min(int(math.floor(x)), knot_last)
+                x = float(k0 + b0 + i) * knots_per_sample
+                j = max(min(int(math.floor(x)), knot_last), knot0)  # x may round below the caller's first knot
                 f = x - j
                 col = j - knot0
                 cj, sj = tab_c[j0 + b0 + i], tab_s[j0 + b0 + i]
