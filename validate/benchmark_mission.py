@@ -277,8 +277,8 @@ def tod_sizes(days: float, tmp: Path) -> dict:
             with h5py.File(path, "r") as f:
                 stored[comp] = {r: int(f[f"signal/{det}/{r}"].id.get_storage_size()) for r in f[f"signal/{det}"]}
             path.unlink()
-        out[f"{rate} Hz {motion}"] = {"samples": scan.n_samples, "bytes": stored,
-                                      "raw_over_gzip": {r: stored["none"][r] / stored["gzip"][r] for r in stored["none"]}}
+        ratios = {r: stored["none"][r] / stored["gzip"][r] for r in stored["none"]}
+        out[f"{rate} Hz {motion}"] = {"samples": scan.n_samples, "bytes": stored, "raw_over_gzip": ratios}
     return out
 
 

@@ -113,7 +113,7 @@ def ring_pixel_phi(r1: float, r2: float, phi: float, nside: int) -> int:
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def ring_pixel(r1: float, r2: float, sin_phi: float, cos_phi: float, nside: int) -> int:
-    """:func:`ring_pixel_phi` at phi = atan2(sin_phi, cos_phi) (``sin_phi``, ``cos_phi`` up to a common positive factor)."""
+    """:func:`ring_pixel_phi` at phi = atan2(sin_phi, cos_phi) (``sin_phi``, ``cos_phi`` up to a common factor > 0)."""
     phi = atan2_fast(sin_phi, cos_phi)
     return ring_pixel_phi(r1, r2, phi + 2.0 * math.pi if phi < 0.0 else phi, nside)
 
