@@ -23,7 +23,7 @@ from gsc_harmonic.pipeline.mission.one_pass_kernels import (
     lagrange_stencils,
     ring_pixels,
     stencil_values,
-    value_stats,
+    stats_update,
 )
 from gsc_harmonic.scan.phase_pieces import PIECE
 from gsc_harmonic.scan.planck import PlanckScan
@@ -193,10 +193,10 @@ def test_one_pass_polarized_equals_the_brute_force_and_not_the_threads(pol_engin
 
 
 @pytest.mark.parametrize("n", [0, 1, 3, 4, 7, 256])
-def test_value_stats_are_min_max_sum_and_sum_of_squares(n):
+def test_stats_update_is_min_max_sum_and_sum_of_squares(n):
     g = np.random.default_rng(n).normal(size=n) + 0.5
     st = np.array([np.inf, -np.inf, 2.0, 3.0])  # a running state: min and max compared, sums added to
-    value_stats(n, g, st)
+    stats_update(n, g, st)
     ref = [min(np.inf, *g) if n else np.inf, max(-np.inf, *g) if n else -np.inf, 2.0 + g.sum(), 3.0 + (g * g).sum()]
     # min and max exactly; the sums in another order than numpy's pairwise one: a few ulp of the total
     assert st[0] == ref[0] and st[1] == ref[1]

@@ -12,7 +12,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["add_streams_at_pixels", "count_at_pixels", "value_stats"]
+__all__ = ["add_streams_at_pixels", "count_at_pixels", "stats_update", "value_stats"]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -76,11 +76,15 @@ def count_at_pixels(bins: NDArray[np.integer], out: NDArray[np.int64]) -> None:
     _refuse(bins, _count(bins, out), out.shape[0])
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _stats(g, st) -> None:
-    n = g.shape[0]
-    lo0 = lo1 = lo2 = lo3 = np.inf
-    hi0 = hi1 = hi2 = hi3 = -np.inf
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def stats_update(n, g, st) -> None:
+    """st (4,) = min, max, sum, sum of squares updated with g[:n], in four interleaved partial sums.
+
+    The partial sums (samples k = 0, 1, 2, 3 mod 4, added pairwise at the end) break the chains of
+    dependent additions, so the loop runs at the adders' throughput; the order is fixed, the bits too.
+    """
+    lo0 = lo1 = lo2 = lo3 = st[0]
+    hi0 = hi1 = hi2 = hi3 = st[1]
     s0 = s1 = s2 = s3 = 0.0
     q0 = q1 = q2 = q3 = 0.0
     m = n - n % 4
@@ -95,16 +99,21 @@ def _stats(g, st) -> None:
         lo0, hi0, s0, q0 = min(lo0, a0), max(hi0, a0), s0 + a0, q0 + a0 * a0
     st[0] = min(min(lo0, lo1), min(lo2, lo3))
     st[1] = max(max(hi0, hi1), max(hi2, hi3))
-    st[2] = (s0 + s1) + (s2 + s3)
-    st[3] = (q0 + q1) + (q2 + q3)
+    st[2] += (s0 + s1) + (s2 + s3)
+    st[3] += (q0 + q1) + (q2 + q3)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _stats(g, st) -> None:
+    st[0], st[1], st[2], st[3] = np.inf, -np.inf, 0.0, 0.0
+    stats_update(g.shape[0], g, st)
     if st[2] != st[2]:  # a NaN (or +inf and -inf) in g: min and max, which skip NaN, say so too
         st[0] = st[1] = np.nan
 
 
 def value_stats(g: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(min, max, sum, sum of squares) of a stream in one pass: four interleaved partial sums (samples
-    k = 0, 1, 2, 3 mod 4, added pairwise at the end), so the loop runs at the adders' throughput; a fixed
-    order, so fixed bits (not numpy's pairwise sums').  A NaN in ``g`` makes every entry NaN, as in numpy."""
+    """(min, max, sum, sum of squares) of a stream in one pass (:func:`stats_update`): a fixed order, so
+    fixed bits (not numpy's pairwise sums').  A NaN in ``g`` makes every entry NaN, as in numpy."""
     st = np.empty(4)
     _stats(g, st)
     return st

@@ -1,4 +1,4 @@
-"""Compiled (numba) kernels of the one-pass bin stage: HEALPix RING pixels, cos/sin 2psi, Lagrange weights, sums.
+"""Compiled (numba) kernels of the one-pass bin stage: cos/sin 2psi, Lagrange weights, sums.
 
 Scalar arithmetic only; :mod:`.one_pass` prepares their inputs and reads their sums.  Every
 convention is the project's: the quaternion q = (w, x, y, z) of a pointing (theta, phi, psi) is
@@ -9,14 +9,14 @@ that of :mod:`gsc_harmonic.scan.quaternions` (R = R_z(phi) R_y(theta) R_z(psi)),
 * e^{i phi} proportional to (w + i z)(y - i x), since phi = atan2(z, w) - atan2(x, y);
 * e^{i psi} proportional to (w + i z)(y + i x), since psi = atan2(z, w) + atan2(x, y),
 
-so cos 2psi and sin 2psi need no trigonometric function, and phi one arctangent
-(:func:`atan2_fast`).  The pixel is HEALPix RING's (Gorski et al. 2005, ApJ 622, 759), checked
-against ``healpy.ang2pix`` in ``tests/test_one_pass.py``: the same except where the angles' rounding
-(~1e-15 rad, for healpy's arithmetic as for this one) falls on a pixel edge.
+so cos 2psi and sin 2psi need no trigonometric function, and phi one arctangent.  The arctangent
+(:func:`~gsc_harmonic.scan.pointing_kernels.atan2_fast`) and the HEALPix RING pixel
+(:func:`~gsc_harmonic.scan.pointing_kernels.ring_pixel`) are the time line's own, from
+:mod:`gsc_harmonic.scan.pointing_kernels`, checked against libm and ``healpy.ang2pix`` in
+``tests/test_one_pass.py``.
 
 The per-sample functions are branch-free so that their loops vectorise, and every kernel is compiled
-with ``error_model="numpy"``: Python's model checks each division for a zero divisor, a branch that
-stops the vectoriser (measured on the arithmetic of phi: 41 against 3.8 ns per sample).
+with ``error_model="numpy"`` (a zero-divisor check per division stops the vectoriser).
 """
 from __future__ import annotations
 
@@ -25,10 +25,11 @@ import math
 import numba
 import numpy as np
 
+from ...maps.pixel_sums import stats_update
 from ...scan.pointing_kernels import ATAN_COEFFS, atan2_fast, ring_pixel, ring_pixels
 
 __all__ = ["ATAN_COEFFS", "BLOCK", "atan2_fast", "ring_pixel", "ring_pixels", "lagrange_stencils", "stencil_values",
-           "value_stats", "bin_circle_pieces"]
+           "stats_update", "bin_circle_pieces"]  # re-exported: the arctangent, pixels (scan), statistics (maps)
 
 #: samples per block of :func:`bin_circle_pieces`: its per-sample temporaries (~100 bytes each) stay in L1
 BLOCK = 256
@@ -93,33 +94,6 @@ def stencil_values(n, fd, wts, idx, out) -> None:
         for r in range(n_reg):
             out[r, k] = (w0 * fd[i, r] + w1 * fd[i + 1, r] + w2 * fd[i + 2, r] + w3 * fd[i + 3, r]
                          + w4 * fd[i + 4, r] + w5 * fd[i + 5, r])
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def value_stats(n, g, st) -> None:
-    """st (4,) = min, max, sum, sum of squares updated with g[:n], in four interleaved partial sums.
-
-    The partial sums (samples k = 0, 1, 2, 3 mod 4, added pairwise at the end) break the chains of
-    dependent additions, so the loop runs at the adders' throughput; the order is fixed, the bits too.
-    """
-    lo0 = lo1 = lo2 = lo3 = st[0]
-    hi0 = hi1 = hi2 = hi3 = st[1]
-    s0 = s1 = s2 = s3 = 0.0
-    q0 = q1 = q2 = q3 = 0.0
-    m = n - n % 4
-    for k in range(0, m, 4):
-        a0, a1, a2, a3 = g[k], g[k + 1], g[k + 2], g[k + 3]
-        lo0, lo1, lo2, lo3 = min(lo0, a0), min(lo1, a1), min(lo2, a2), min(lo3, a3)
-        hi0, hi1, hi2, hi3 = max(hi0, a0), max(hi1, a1), max(hi2, a2), max(hi3, a3)
-        s0, s1, s2, s3 = s0 + a0, s1 + a1, s2 + a2, s3 + a3
-        q0, q1, q2, q3 = q0 + a0 * a0, q1 + a1 * a1, q2 + a2 * a2, q3 + a3 * a3
-    for k in range(m, n):
-        a0 = g[k]
-        lo0, hi0, s0, q0 = min(lo0, a0), max(hi0, a0), s0 + a0, q0 + a0 * a0
-    st[0] = min(min(lo0, lo1), min(lo2, lo3))
-    st[1] = max(max(hi0, hi1), max(hi2, hi3))
-    st[2] += (s0 + s1) + (s2 + s3)
-    st[3] += (q0 + q1) + (q2 + q3)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -206,4 +180,4 @@ def bin_circle_pieces(pieces, piece_abq, lo_piece, hi_piece, steps_c, steps_s, o
                             a[p, pol0 + 5 + 2 * r] += g[r, k] * c
                             a[p, pol0 + 6 + 2 * r] += g[r, k] * s
                 for r in range(n_reg):
-                    value_stats(n, g[r], st[d, r])
+                    stats_update(n, g[r], st[d, r])
