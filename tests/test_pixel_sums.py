@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from gsc_harmonic.maps.binning import bin_streams
-from gsc_harmonic.maps.pixel_sums import add_streams_at_pixels, count_at_pixels, value_stats
+from gsc_harmonic.maps.pixel_sums import add_streams_at_pixels, value_stats
 from gsc_harmonic.pipeline.mission.binning import stream_stats
 
 
@@ -23,9 +23,6 @@ def test_sums_are_bincounts_bit_for_bit(stream):
     # the same order of additions (sample after sample from zero): the same bits, not merely close
     np.testing.assert_array_equal(out[0], np.bincount(pix, weights=v, minlength=npix))
     np.testing.assert_array_equal(hits, np.bincount(pix, minlength=npix))
-    counts = np.zeros(npix, dtype=np.int64)
-    count_at_pixels(pix, counts)
-    np.testing.assert_array_equal(counts, hits)
     # float32 values are summed in float64, as bincount casts its weights; a strided view is read as it is
     out32 = np.zeros((2, npix))
     add_streams_at_pixels(pix[::2], [v[::2].astype(np.float32), v[::2]], out32, np.zeros(npix, dtype=np.int64))
@@ -75,7 +72,7 @@ def test_pixels_outside_the_map_are_refused_by_name(stream, bad):
     with pytest.raises(ValueError, match=f"pixel index {bad} at sample 777 is outside \\[0, {npix}\\)"):
         add_streams_at_pixels(pix, [v], np.zeros((1, npix)), np.zeros(npix, dtype=np.int64))
     with pytest.raises(ValueError, match="at sample 777"):
-        count_at_pixels(pix, np.zeros(npix, dtype=np.int64))
+        add_streams_at_pixels(pix, [], np.zeros((0, npix)), np.zeros(npix, dtype=np.int64))
     with pytest.raises(ValueError, match="at sample 777"):
         add_streams_at_pixels(pix, [v, v], np.zeros((2, npix)), np.zeros(npix, dtype=np.int64))
     with pytest.raises(ValueError, match="at sample 777"):

@@ -12,18 +12,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["add_streams_at_pixels", "count_at_pixels", "stats_update", "value_stats"]
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _count(bins, out) -> int:
-    npix = out.shape[0]
-    for i in range(bins.shape[0]):
-        p = bins[i]
-        if p < 0 or p >= npix:
-            return i
-        out[p] += 1
-    return -1
+__all__ = ["add_streams_at_pixels", "stats_update", "value_stats"]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -64,16 +53,9 @@ def add_streams_at_pixels(bins: NDArray[np.integer], streams, sums: NDArray[np.f
     dtype = dtypes.pop() if len(dtypes) == 1 else np.float64
     # one array type for all (dtype and layout): the kernel indexes them as one tuple; no copy when they are
     streams = tuple(np.ascontiguousarray(v, dtype=dtype) for v in streams)
-    if not streams:
-        count_at_pixels(bins, hits)
-        return
+    if not streams:  # the hits alone: one stream of zeros, summed into a scratch row
+        streams, sums = (np.zeros(np.shape(bins)[0]),), np.zeros((1, hits.shape[0]))
     _refuse(bins, _add_streams(bins, streams, sums, hits), hits.shape[0])
-
-
-def count_at_pixels(bins: NDArray[np.integer], out: NDArray[np.int64]) -> None:
-    """out[bins[i]] += 1 for every i (``numpy.bincount(bins)`` when out is zero); bins checked as in
-    :func:`add_streams_at_pixels`."""
-    _refuse(bins, _count(bins, out), out.shape[0])
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
