@@ -269,6 +269,8 @@ def test_continuous_axis_and_repeating_phases_are_not_resampled(engine):
     rings = PlanckScan(sample_rate=1.0, spin_period=60.0, pointing_period=600.0, mission_duration=2 * 600.0)
     plan = ChunkPlan.from_scan(rings, MissionConfig(), NSIDE, lmax=24)
     assert plan.circles is None and plan.layout == "ring_set"
+    # with ring sets one spin per period and detector (60 samples), not every sample (600 per period)
+    assert mission_npoints(rings, True) == 2 * rings.n_periods * 60 and rings.n_samples == 2 * 600
     plan = ChunkPlan.from_scan(SCAN, MissionConfig(), NSIDE, lmax=24)
     n_phase = circle_spec(24).n_phase  # good_size(49) = 49
     assert plan.circles == circle_spec(24, repeat=303) and plan.layout == "timeline"
@@ -277,6 +279,8 @@ def test_continuous_axis_and_repeating_phases_are_not_resampled(engine):
     plan = ChunkPlan.from_scan(SCAN, MissionConfig(write_tod=False), NSIDE, lmax=24)  # maps only: compact
     assert plan.compact and plan.weight == 2 and plan.fold(0) is None and plan.per_detector(0) == 4 * 303
     assert mission_npoints(SCAN, True, lmax=24) == 2 * 4 * n_phase
+    # N = good_size(2 lmax + 1), which is more than 2 lmax + 1 at lmax = 383 (767 = 13 x 59 -> 768)
+    assert mission_npoints(SCAN, True, lmax=383) == 2 * 4 * circle_spec(383).n_phase == 2 * 4 * 768
     assert mission_npoints(SCAN, True) == mission_npoints(SCAN, False) == 2 * SCAN.n_samples  # without lmax
     assert ChunkPlan.from_scan(SCAN, MissionConfig(ring_set_reuse=False), NSIDE, lmax=24).circles is None
 

@@ -41,10 +41,15 @@ def test_half_phase_cos_sin_are_those_of_half_the_spin_phase(nu):
     # cos(omega/2), sin(omega/2) from a table (whole nu) or by angle addition inside a piece of PIECE samples;
     # omega/2 may be counted from another turn (q and -q are one rotation), so (c, s) = +-(cos, sin) of
     # spin_phase / 2, sample by sample
+    # what the compiled pointing reads: (c, s) = kernel_table at j0 ..., rotated by the piece's (ch, sh)
     half = HalfPhase(nu)
+    tab_c, tab_s = half.kernel_table
     for lo in (0, 5 * PIECE + 123, 777_777 * PIECE + 1):
         hi = lo - lo % PIECE + PIECE
-        c, s = half.cos_sin(lo, hi)
+        j0, ch, sh = half.kernel_piece(lo, hi)
+        cj, sj = tab_c[j0:j0 + hi - lo], tab_s[j0:j0 + hi - lo]
+        assert cj.size == hi - lo  # the tiled table covers every piece
+        c, s = cj * ch - sj * sh, cj * sh + sj * ch
         ref = 0.5 * spin_phase(np.arange(lo, hi), nu)
         along = c * np.cos(ref) + s * np.sin(ref)
         # |along| = 1 and no perpendicular part, to round-off (1e-12: the angle addition's error is ~1e-15)

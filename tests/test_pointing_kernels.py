@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from gsc_harmonic.conventions import frames_to_euler
-from gsc_harmonic.scan.phase_pieces import PIECE, HalfPhase
+from gsc_harmonic.scan.phase_pieces import PIECE, HalfPhase, spin_phase
 from gsc_harmonic.scan.planck import PlanckScan
 from gsc_harmonic.scan.pointing_kernels import BLOCK, held_pointing, quaternion_angles
 from gsc_harmonic.scan.quaternions import pointing_to_quaternion, quaternion_to_pointing
@@ -84,10 +84,12 @@ def test_held_pointing_blocks_and_pixels():
         j = j0 + np.arange(n)
         q = [tab_c[j] * qa[c] + tab_s[j] * qb[c] for c in range(4)]
         np.testing.assert_array_equal(out[at0:at0 + n], quaternion_angles(*q))
-        # and numpy's pointing of the same piece (HalfPhase.fill_piece, quaternion_to_pointing), to its ulp
-        ref = np.empty((n, 3))
-        half.fill_piece(lo, hi, a, b, ref)
-        assert np.max(np.abs(_wrapped(out[at0:at0 + n] - ref))) <= 12 * ULP * math.pi
+        # and numpy's pointing of q = cos(omega/2) A + sin(omega/2) B from the spin phase itself (libm's cos,
+        # sin and arctangents): the angle addition's ~1e-15 rad on top of the kernels' rounding
+        om = 0.5 * spin_phase(np.arange(lo, hi), half.nu)
+        q = [np.cos(om) * a[c] + np.sin(om) * b[c] for c in range(4)]
+        ref = quaternion_to_pointing(*q)
+        assert np.max(np.abs(_wrapped(out[at0:at0 + n] - ref))) < 1e-13
     np.testing.assert_array_equal(pix, hp.ang2pix(nside, out[:, 0], out[:, 1]))
 
 

@@ -22,8 +22,6 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from .quaternions import quaternion_to_pointing
-
 __all__ = ["PIECE", "HalfPhase", "pieces", "run_each", "run_ranges", "spin_phase", "tile_into",
            "whole_number"]
 
@@ -121,9 +119,8 @@ def spin_phase(k: NDArray[np.int64], nu: float) -> NDArray[np.float64]:
 class HalfPhase:
     """cos(omega/2), sin(omega/2) of a time line's samples, and the held-axis pointing built on them.
 
-    :meth:`held_piece` and :attr:`kernel_table` feed the compiled pointing
-    (:mod:`~gsc_harmonic.scan.pointing_kernels`); :meth:`fill_piece` is the same pointing in numpy
-    (``quaternion_to_pointing``), the reference its tests compare with.
+    :meth:`kernel_piece`, :meth:`held_piece` and :attr:`kernel_table` feed the compiled pointing
+    (:mod:`~gsc_harmonic.scan.pointing_kernels`).
 
     Parameters
     ----------
@@ -157,46 +154,6 @@ class HalfPhase:
         half = 0.5 * float(spin_phase(np.int64(start), self.nu))
         return start, math.cos(half), math.sin(half)
 
-    def cos_sin(self, lo: int, hi: int) -> tuple[NDArray, NDArray]:
-        """cos(omega/2), sin(omega/2) of samples lo <= k < hi inside one grid piece (any range with a table)."""
-        tab = self.table
-        if tab is None:
-            start, ch, sh = self.piece_start(lo, hi)
-            cj, sj = (t[lo - start:hi - start] for t in self.steps)
-            c = cj * ch
-            c -= sj * sh
-            s = cj * sh
-            s += sj * ch
-            return c, s
-        nps = tab[0].size
-        j0 = lo % nps
-        reps = -(-(j0 + hi - lo) // nps)
-        return np.tile(tab[0], reps)[j0:j0 + hi - lo], np.tile(tab[1], reps)[j0:j0 + hi - lo]
-
-    @staticmethod
-    def fill(c: NDArray, s: NDArray, a: NDArray, b: NDArray, out: NDArray) -> None:
-        """ducc0 pointing (n, 3) of q = c A + s B, c and s (n,), A = a and B = b quaternions (4,)."""
-        comps = []
-        for j in range(4):
-            q = c * a[j]
-            q += s * b[j]
-            comps.append(q)
-        quaternion_to_pointing(*comps, out=out)
-
-    def fill_piece(self, lo: int, hi: int, a: NDArray, b: NDArray, out: NDArray) -> None:
-        """Pointing (hi - lo, 3) of samples lo <= k < hi inside one grid piece, axis held with (A, B) = (a, b).
-
-        Without a table, q = cos(omega/2) A + sin(omega/2) B with omega/2 = omega_B/2 + (k - B) pi / nu
-        is cos(.) A' + sin(.) B' in the step (k - B) pi / nu alone, with A' = c_B A + s_B B and
-        B' = c_B B - s_B A: two multiplications and an addition per component and sample.
-        """
-        if self.table is not None:
-            self.fill(*self.cos_sin(lo, hi), a, b, out)
-            return
-        start, ch, sh = self.piece_start(lo, hi)
-        cj, sj = (t[lo - start:hi - start] for t in self.steps)
-        self.fill(cj, sj, ch * a + sh * b, ch * b - sh * a, out)
-
     @functools.cached_property
     def kernel_table(self) -> tuple[NDArray, NDArray]:
         """cos, sin that the compiled pointing reads (:mod:`~gsc_harmonic.scan.pointing_kernels`).
@@ -224,8 +181,11 @@ class HalfPhase:
     def held_piece(self, lo: int, hi: int, a: NDArray, b: NDArray) -> tuple[int, NDArray, NDArray]:
         """(j0, A', B') of samples lo <= k < hi inside one grid piece, axis held with (A, B) = (a, b).
 
-        q_k = c[j0 + k - lo] A' + s[j0 + k - lo] B' with (c, s) = :attr:`kernel_table`: the quaternions of
-        :meth:`fill_piece`, bit for bit (A' = c_B A + s_B B and B' = c_B B - s_B A without a table).
+        q_k = c[j0 + k - lo] A' + s[j0 + k - lo] B' with (c, s) = :attr:`kernel_table`, which is
+        q = cos(omega/2) A + sin(omega/2) B: with a table A' = A, B' = B; without one omega/2 =
+        omega_B/2 + (k - B) pi / nu, so q = cos(.) A' + sin(.) B' in the step (k - B) pi / nu alone, with
+        A' = c_B A + s_B B and B' = c_B B - s_B A (two multiplications and an addition per component and
+        sample).
         """
         if self.table is not None:
             return int(lo) % self.whole, a, b

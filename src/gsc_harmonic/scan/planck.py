@@ -415,7 +415,7 @@ class PlanckScan:
 
         Segment i = (lo, hi, at) lies in one period, whose (A, B) are a[i], b[i] (each (4,));
         q_k = cos(omega_k/2) A + sin(omega_k/2) B, with the piece grid, half-phases and quaternion
-        products of :meth:`HalfPhase.fill_piece` (:meth:`HalfPhase.held_piece`), then the angles and,
+        products of :meth:`HalfPhase.held_piece`, then the angles and,
         with ``nside`` > 0, the RING pixels into ``pixel_out``
         (:func:`~gsc_harmonic.scan.pointing_kernels.held_pointing`), on ``nthreads`` threads.
         """

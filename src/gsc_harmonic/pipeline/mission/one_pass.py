@@ -96,7 +96,7 @@ def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range, n_lane: int = 1):
 
     Rows are (index into ``periods``, lo, hi, lo - B) of the samples lo <= k < hi of one grid piece
     starting at B (:func:`~gsc_harmonic.scan.phase_pieces.pieces`), with the detectors' (A', B') of
-    :meth:`~gsc_harmonic.scan.phase_pieces.HalfPhase.fill_piece` and the spin phase of sample lo.  A piece
+    :meth:`~gsc_harmonic.scan.phase_pieces.HalfPhase.held_piece` and the spin phase of sample lo.  A piece
     that a lane boundary (sample k0 + round(i n / n_lane)) falls in is cut there into two rows with the
     same B and (A', B'), so the pointing keeps its bits; lane i is rows bounds[i] <= row < bounds[i + 1].
     """
@@ -109,7 +109,7 @@ def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range, n_lane: int = 1):
     for i, p in enumerate(periods):
         for lo, hi in piece_grid(int(plan.first[p]), int(plan.first[p + 1])):
             start, ch, sh = half.piece_start(lo, hi)
-            quats = [(ch * a[i] + sh * b[i], ch * b[i] - sh * a[i]) for a, b in ab]  # HalfPhase.fill_piece's
+            quats = [(ch * a[i] + sh * b[i], ch * b[i] - sh * a[i]) for a, b in ab]  # HalfPhase.held_piece's
             while len(bounds) < n_lane and lo <= cuts[len(bounds) - 1] < hi:
                 cut = cuts[len(bounds) - 1]
                 if cut > lo:
