@@ -66,3 +66,13 @@ def test_tile_into_is_the_periodic_index(shape):
             tile_into(ring, j0, out)
             # numpy's own periodic indexing of the ring: exact
             assert np.array_equal(out, ring[(j0 + np.arange(n)) % 7]), (j0, n)
+
+
+def test_kernel_pieces_refuse_more_than_a_piece():
+    # the compiled pointing reads PIECE entries of the tiled table from the offset, unchecked: a longer range
+    # must be refused before it
+    with pytest.raises(ValueError, match="more than a piece"):
+        HalfPhase(1950.0).kernel_piece(7, 7 + PIECE + 1)
+    with pytest.raises(ValueError, match="cross a piece boundary"):
+        HalfPhase(1950.5).kernel_piece(PIECE - 1, PIECE + 1)
+    assert HalfPhase(1950.0).kernel_piece(3 * 1950 + 5, 3 * 1950 + 5 + PIECE)[0] == 5

@@ -167,6 +167,12 @@ class HalfPhase:
         reps = -(-(self.whole + PIECE) // self.whole)
         return np.tile(tab[0], reps), np.tile(tab[1], reps)
 
+    def _table_offset(self, lo: int, hi: int) -> int:
+        """lo mod nu: where samples lo <= k < hi start in :attr:`kernel_table`, which holds nu + PIECE of them."""
+        if not 0 <= hi - lo <= PIECE:
+            raise ValueError(f"HalfPhase: samples {lo}..{hi} are more than a piece ({PIECE})")
+        return int(lo) % self.whole
+
     def kernel_piece(self, lo: int, hi: int) -> tuple[int, float, float]:
         """(j0, ch, sh) of samples lo <= k < hi inside one grid piece, for :attr:`kernel_table` (c, s).
 
@@ -174,7 +180,7 @@ class HalfPhase:
         with a table j0 = lo mod nu, (ch, sh) = (1, 0); otherwise the piece's start (:meth:`piece_start`).
         """
         if self.table is not None:
-            return int(lo) % self.whole, 1.0, 0.0
+            return self._table_offset(lo, hi), 1.0, 0.0
         start, ch, sh = self.piece_start(lo, hi)
         return int(lo) - start, ch, sh
 
@@ -188,6 +194,6 @@ class HalfPhase:
         sample).
         """
         if self.table is not None:
-            return int(lo) % self.whole, a, b
+            return self._table_offset(lo, hi), a, b
         start, ch, sh = self.piece_start(lo, hi)
         return int(lo) - start, ch * a + sh * b, ch * b - sh * a
