@@ -219,7 +219,7 @@ def test_pieces_give_the_time_lines_pointing_deep_into_a_mission():
     scan = PlanckScan(sample_rate=32.5123, mission_duration=2 * 86400.0, detectors=LFI30[:2])
     plan = ChunkPlan.from_scan(scan, MissionConfig(write_tod=False), NSIDE, lmax=24)
     rows, abq, omega, bounds = _pieces(scan, plan, range(20, 22), 8)
-    steps_c, steps_s = scan._half.steps
+    steps_c, steps_s = scan._half.kernel_table
     assert rows[0, 1] == plan.first[20] and rows[-1, 2] == plan.first[22] and np.all(rows[1:, 1] == rows[:-1, 2])
     np.testing.assert_array_equal(omega, scan.spin_phase(rows[:, 1]))
     # eight lanes of equal samples, to one sample

@@ -94,11 +94,13 @@ def fine_circles(circles: NDArray[np.float64], lmax: NDArray[np.int64], factor: 
 def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range, n_lane: int = 1):
     """The pieces of ``periods`` cut into ``n_lane`` equal shares of samples: rows, (A', B'), phases, lane bounds.
 
-    Rows are (index into ``periods``, lo, hi, lo - B) of the samples lo <= k < hi of one grid piece
-    starting at B (:func:`~gsc_harmonic.scan.phase_pieces.pieces`), with the detectors' (A', B') of
-    :meth:`~gsc_harmonic.scan.phase_pieces.HalfPhase.held_piece` and the spin phase of sample lo.  A piece
-    that a lane boundary (sample k0 + round(i n / n_lane)) falls in is cut there into two rows with the
-    same B and (A', B'), so the pointing keeps its bits; lane i is rows bounds[i] <= row < bounds[i + 1].
+    Rows are (index into ``periods``, lo, hi, j0) of the samples lo <= k < hi of one grid piece
+    (:func:`~gsc_harmonic.scan.phase_pieces.pieces`), with j0 their offset into
+    :attr:`~gsc_harmonic.scan.phase_pieces.HalfPhase.kernel_table` and the detectors' (A', B'), both of
+    :meth:`~gsc_harmonic.scan.phase_pieces.HalfPhase.held_piece` (the time line's own), and the spin phase
+    of sample lo.  A piece that a lane boundary (sample k0 + round(i n / n_lane)) falls in is cut there into
+    two rows with the same (A', B'), so the pointing keeps its bits; lane i is rows bounds[i] <= row <
+    bounds[i + 1].
     """
     half = scan._half
     rows, abq = [], []
@@ -108,22 +110,25 @@ def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range, n_lane: int = 1):
     bounds = [0]
     for i, p in enumerate(periods):
         for lo, hi in piece_grid(int(plan.first[p]), int(plan.first[p + 1])):
-            start, ch, sh = half.piece_start(lo, hi)
-            quats = [(ch * a[i] + sh * b[i], ch * b[i] - sh * a[i]) for a, b in ab]  # HalfPhase.held_piece's
             while len(bounds) < n_lane and lo <= cuts[len(bounds) - 1] < hi:
                 cut = cuts[len(bounds) - 1]
                 if cut > lo:
-                    rows.append((i, lo, cut, lo - start))
-                    abq.append(quats)
+                    _append_row(half, ab, i, lo, cut, rows, abq)
                     lo = cut
                 bounds.append(len(rows))
-            rows.append((i, lo, hi, lo - start))
-            abq.append(quats)
+            _append_row(half, ab, i, lo, hi, rows, abq)
     while len(bounds) < n_lane:  # boundaries at the very end (fewer samples than lanes)
         bounds.append(len(rows))
     bounds.append(len(rows))
     rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
     return rows, np.asarray(abq, dtype=np.float64), scan.spin_phase(rows[:, 1]), np.asarray(bounds, dtype=np.int64)
+
+
+def _append_row(half, ab, i: int, lo: int, hi: int, rows: list, abq: list) -> None:
+    """Row (i, lo, hi, j0) and the detectors' (A', B') of samples lo <= k < hi of one piece (``HalfPhase.held_piece``)."""
+    held = [half.held_piece(lo, hi, a[i], b[i]) for a, b in ab]
+    rows.append((i, lo, hi, held[0][0]))
+    abq.append([(qa, qb) for _, qa, qb in held])
 
 
 def n_lanes(npix: int, k_cols: int) -> int:
@@ -168,7 +173,7 @@ def one_pass_increment(plan: ChunkPlan, scan: PlanckScan, circles: NDArray[np.fl
     acc = np.zeros((n_lane, plan.npix, k_cols))
     stats = np.zeros((n_lane, n_det, n_reg, 4))
     stats[..., 0], stats[..., 1] = np.inf, -np.inf
-    steps_c, steps_s = scan._half.steps
+    steps_c, steps_s = scan._half.kernel_table  # the time line's half-phase table or steps
     step = 2.0 * math.pi / scan.samples_per_spin_float
     n_fine = FINE_FACTOR * circles.shape[-1]
     # (n_reg, n_det, g, N) -> (g, n_det, 16 N + 5, n_reg): the regions of one stencil side by side

@@ -117,14 +117,14 @@ def bin_circle_pieces(pieces, piece_abq, lo_piece, hi_piece, steps_c, steps_s, o
     Parameters
     ----------
     pieces : int64 (P, 4)
-        Per piece: period index into ``fine``, first and end sample k (lo <= k < hi), and lo - B
-        (B the piece's grid start, the index of its first sample into ``steps_*``).
+        Per piece: period index into ``fine``, first and end sample k (lo <= k < hi), and j0, the index
+        of its first sample into ``steps_*`` (``HalfPhase.held_piece``).
     piece_abq : float64 (P, D, 2, 4)
         The detectors' quaternions (A', B') of each piece: q_k = steps_c[j] A' + steps_s[j] B'.
     lo_piece, hi_piece : int
         The pieces to sum.
-    steps_c, steps_s : float64 (PIECE,)
-        cos, sin of j pi / nu.
+    steps_c, steps_s : float64
+        The half-phase table or steps (``HalfPhase.kernel_table``: cos, sin of j pi / nu when nu is not whole).
     omega0 : float64 (P,)
         Spin phase of each piece's first sample, radians in [0, 2 pi).
     d_omega : float
