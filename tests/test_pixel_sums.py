@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from gsc_harmonic.maps.binning import bin_streams
-from gsc_harmonic.maps.pixel_sums import add_streams_at_pixels, value_stats
+from gsc_harmonic.maps.pixel_sums import add_streams_at_pixels, fold_with_stats, value_stats
 from gsc_harmonic.pipeline.mission.binning import stream_stats
 
 
@@ -104,9 +104,45 @@ def test_stats_say_nan():
 def test_stream_stats_weights_and_fold():
     rng = np.random.default_rng(2)
     g = rng.normal(size=(2, 3, 50))
-    folded = g.sum(1).ravel()
-    lo, hi, total, squares = stream_stats(g.ravel(), folded, weight=7)
+    folded, (lo, hi, total, squares) = stream_stats(g.ravel(), g.shape, weight=7)
+    np.testing.assert_array_equal(folded, g.sum(1).ravel())
     assert lo == g.min() and hi == g.max()
     np.testing.assert_allclose([total, squares], [7 * g.sum(), 7 * np.sum(g * g)], rtol=1e-13)
-    # without a fold the sum is the stream's own
-    assert stream_stats(g.ravel(), g.ravel())[2] == pytest.approx(g.sum(), rel=1e-13)
+    # without a fold the stream is its own fold, and the sum its own
+    same, st = stream_stats(g.ravel(), None)
+    assert same is not None and np.shares_memory(same, g)
+    assert st[2] == pytest.approx(g.sum(), rel=1e-13) and st[3] == pytest.approx(np.sum(g * g), rel=1e-13)
+
+
+@pytest.mark.parametrize("fold", [(1, 1, 1), (3, 1, 7), (2, 60, 1950), (4, 5, 8), (3, 7, 9), (1, 2, 3), (0, 4, 5)])
+def test_fold_with_stats_is_numpys_fold(fold):
+    """The fold is numpy's own sum over the spins, bit for bit; the statistics are numpy's reductions'.
+
+    m = 1950 is the paper's spin (2 mod 4), 8 and 9 put the spins' rows on and off the four partial
+    sums' boundaries, 3 is shorter than one group of four, 0 periods is an empty chunk."""
+    rng = np.random.default_rng(sum(fold))
+    g = np.exp(rng.uniform(-5, 5, size=fold)) * rng.choice([-1.0, 1.0], size=fold)
+    folded, st = fold_with_stats(g.ravel(), fold)
+    assert folded.shape == (fold[0] * fold[2],)
+    np.testing.assert_array_equal(folded, g.sum(1).ravel())
+    if g.size == 0:
+        assert st[0] == np.inf and st[1] == -np.inf and st[2] == 0.0 and st[3] == 0.0
+        return
+    assert st[0] == g.min() and st[1] == g.max()
+    # four partial sums against numpy's pairwise ones: both within n ulp of the sum of |g| (a bound for any
+    # order of additions); the values span e^+-5, so a dropped or doubled spin or sample misses by far more
+    scale = np.finfo(float).eps * g.size
+    assert abs(st[2] - np.sum(g)) <= scale * np.sum(np.abs(g))
+    assert abs(st[3] - np.sum(g * g)) <= scale * np.sum(g * g)
+
+
+def test_fold_with_stats_says_nan_and_refuses_a_wrong_fold():
+    g = np.arange(24.0)
+    g[17] = np.nan
+    folded, st = fold_with_stats(g, (2, 3, 4))
+    assert np.all(np.isnan(st)) and np.isnan(folded[5]) and np.isfinite(folded[4])
+    h = np.zeros(8)
+    h[1], h[6] = np.inf, -np.inf  # inf - inf: no sum, so no min or max either; the squares are inf
+    np.testing.assert_array_equal(fold_with_stats(h, (1, 2, 4))[1], [np.nan, np.nan, np.nan, np.inf])
+    with pytest.raises(ValueError, match=r"shape \(24,\) does not fold as \(2, 4, 4\)"):
+        fold_with_stats(np.zeros(24), (2, 4, 4))

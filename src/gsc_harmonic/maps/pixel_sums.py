@@ -12,7 +12,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["add_streams_at_pixels", "stats_update", "value_stats"]
+__all__ = ["add_streams_at_pixels", "fold_with_stats", "stats_update", "value_stats"]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -99,3 +99,56 @@ def value_stats(g: NDArray[np.float64]) -> NDArray[np.float64]:
     st = np.empty(4)
     _stats(g, st)
     return st
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _fold_stats(g3, out, st) -> None:
+    """out[p] = sum over s of g3[p, s] (from g3[p, 0], in spin order); st = (min, max, sum, sum of squares) of g3."""
+    n_per, n_spin, m = g3.shape
+    st[0], st[1], st[2], st[3] = np.inf, -np.inf, 0.0, 0.0
+    for p in range(n_per):
+        o = out[p]
+        for s in range(n_spin):
+            r = g3[p, s]
+            if s == 0:
+                for k in range(m):
+                    o[k] = r[k]
+            else:
+                for k in range(m):
+                    o[k] += r[k]
+            stats_update(m, r, st)  # the spin just read, from the first level of cache
+    if st[2] != st[2]:  # a NaN (or +inf and -inf) in g3: min and max, which skip NaN, say so too
+        st[0] = st[1] = np.nan
+
+
+def fold_with_stats(g: NDArray[np.float64], fold: tuple[int, int, int]
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A stream's spins summed, and its (min, max, sum, sum of squares), in one pass over it.
+
+    Parameters
+    ----------
+    g : ndarray of float64, shape (n_periods * spins * m,)
+        The stream, period after period, spin after spin (K).
+    fold : (n_periods, spins, m)
+
+    Returns
+    -------
+    folded : ndarray of float64, shape (n_periods * m,)
+        ``g.reshape(fold).sum(1).ravel()`` bit for bit (numpy adds the spins in order, from the first).
+    stats : ndarray of float64, shape (4,)
+        (min, max, sum, sum of squares) of ``g`` (K, K, K, K²): each spin's :func:`stats_update`
+        (four partial sums), added to the running sums spin after spin (a fixed order, so fixed bits,
+        though not :func:`value_stats`' over the whole stream).  A NaN in ``g`` makes every entry NaN.
+
+    One pass over the stream, not a fold and then the statistics: each spin is added to the fold and
+    then, while still in the first level of cache, to the statistics, so the stream (just written by
+    the interpolation) is read from memory once instead of twice.
+    """
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    n_per, n_spin, m = (int(v) for v in fold)
+    if g.shape != (n_per * n_spin * m,) or n_spin < 1:
+        raise ValueError(f"fold_with_stats: a stream of shape {g.shape} does not fold as {tuple(fold)}")
+    out = np.empty((n_per, m))
+    st = np.empty(4)
+    _fold_stats(g.reshape(n_per, n_spin, m), out, st)
+    return out.ravel(), st

@@ -21,8 +21,8 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ...maps.binning import bin_streams, mean_maps, spin_sum
-from ...maps.pixel_sums import value_stats
+from ...maps.binning import bin_streams, mean_maps
+from ...maps.pixel_sums import fold_with_stats, value_stats
 from ...maps.pol_binning import POL_RCOND_THRESHOLD, bin_pol_streams
 from ..polarization import PolMaps
 from .chunking import ChunkPlan
@@ -45,18 +45,23 @@ class Increment(NamedTuple):
     pol_atd: NDArray[np.float64] | None = None
 
 
-def stream_stats(g: NDArray, folded: NDArray, weight: int = 1) -> tuple[float, ...]:
-    """(min, max, sum, sum of squares) of the time line a stream stands for (K, K, K, K²).
+def stream_stats(g: NDArray, fold: tuple[int, int, int] | None, weight: int = 1
+                 ) -> tuple[NDArray, tuple[float, ...]]:
+    """A stream's spin fold and the (min, max, sum, sum of squares) of the time line it stands for (K, K, K, K²).
 
-    ``folded`` is ``g`` with the spins of each period summed (:func:`~gsc_harmonic.maps.binning.spin_sum`;
-    ``g`` itself without repetition); the sums count each sample ``weight`` times.  One compiled pass
-    over ``g`` (:func:`~gsc_harmonic.maps.pixel_sums.value_stats`), and the sum over ``folded`` when it
-    is another array (the same sum, in the order the maps add it).
+    Returns ``(folded, stats)``: ``folded`` is ``g`` with the spins of each period summed
+    (:func:`~gsc_harmonic.maps.pixel_sums.fold_with_stats`, the bits of
+    :func:`~gsc_harmonic.maps.binning.spin_sum`), or ``g`` itself when ``fold`` is None; ``stats``
+    come from the same one compiled pass over ``g`` (:func:`~gsc_harmonic.maps.pixel_sums.value_stats`
+    without a fold), and with a fold the sum is ``folded``'s (the same sum, over the values the maps
+    add).  The sums count each sample ``weight`` times.
     """
-    lo, hi, total, squares = value_stats(g)
-    if folded is not g:
-        total = float(np.sum(folded))
-    return float(lo), float(hi), weight * float(total), weight * float(squares)
+    if fold is None:
+        folded, (lo, hi, total, squares) = g, value_stats(g)
+    else:
+        folded, (lo, hi, _, squares) = fold_with_stats(g, fold)
+        total = np.sum(folded)
+    return folded, (float(lo), float(hi), weight * float(total), weight * float(squares))
 
 
 def bin_chunk(plan: ChunkPlan, c: int, pix: NDArray[np.int64], sig: Sequence[dict[str, NDArray]],
@@ -81,9 +86,7 @@ def bin_chunk(plan: ChunkPlan, c: int, pix: NDArray[np.int64], sig: Sequence[dic
     folded: dict[tuple[int, int], NDArray] = {}
 
     def fold_one(i: int, j: int) -> None:
-        g = sig[i][regions[j]]
-        folded[i, j] = spin_sum(g, fold)
-        stats[i, j] = stream_stats(g, folded[i, j], weight)
+        folded[i, j], stats[i, j] = stream_stats(sig[i][regions[j]], fold, weight)
 
     tasks = [(i, j) for i in range(n_det) for j in range(n_reg)]
     if workers is None:
