@@ -2,7 +2,7 @@
 
 Numbers are measured here, printed and saved as JSON; nothing is asserted.
 
-    python validate/benchmark_ceiling.py                    # 2 days, 8 interleaved repeats
+    python validate/benchmark_ceiling.py                    # 4 days, 8 interleaved repeats
     python validate/benchmark_ceiling.py --days 4 --repeats 12
 
 ``benchmark_mission.py --only ratio`` compares ``stream_mission`` with the bare
@@ -19,6 +19,10 @@ first copied from a precomputed array into a reused buffer (``numpy.copyto``, on
 output then read once (its sum, ``numpy.add.reduce``, the cheapest read; the regions on both cores),
 against the bare calls on the precomputed pointings.  Its ratio bare / (bare + copy + read) is an upper bound for ``benchmark_mission.py``'s ratio
 on this machine: a mission whose pointing and maps cost nothing beyond that traffic would reach it.
+``benchmark_mission.py``'s bare loop calls one region's interpolator on every chunk before the next
+region's; a mission (and the copy-and-read workload here) calls every region on one chunk before the
+next chunk, so each interpolator finds less of its data in the caches.  The bare calls in that order
+are timed too (``bare_mission_order``), to show what the order alone costs.
 Each repeat runs the workloads in a rotated order (the machine's load drifts); medians of the paired
 ratios and the fastest of each are reported.  The copies and reads are also timed alone.
 """
@@ -71,7 +75,12 @@ def measure(days: float, repeats: int, sample_rate: float, axis_motion: str) -> 
     def read_out(outs: list) -> None:
         list(pool.map(lambda o: np.add.reduce(o[0]), outs))
 
-    def bare() -> None:
+    def bare() -> None:  # benchmark_mission.py's order: one region's calls, then the next region's
+        for it in interps:
+            for a, b in calls:
+                it.interpol(ptg[a:b])
+
+    def bare_mission_order() -> None:  # the mission's: every region on one chunk, then the next chunk
         for a, b in calls:
             for it in interps:
                 it.interpol(ptg[a:b])
@@ -91,7 +100,8 @@ def measure(days: float, repeats: int, sample_rate: float, axis_motion: str) -> 
         for _ in calls:
             read_out(sample_outs)
 
-    work = {"bare": bare, "least": least, "copy_alone": copy_alone, "read_alone": read_alone}
+    work = {"bare": bare, "bare_mission_order": bare_mission_order, "least": least, "copy_alone": copy_alone,
+            "read_alone": read_alone}
     for f in work.values():  # compile, fault in the buffers
         f()
     n = scan.n_samples
@@ -117,7 +127,7 @@ def measure(days: float, repeats: int, sample_rate: float, axis_motion: str) -> 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--days", type=float, default=2.0)
+    ap.add_argument("--days", type=float, default=4.0)
     ap.add_argument("--repeats", type=int, default=8)
     ap.add_argument("--sample-rate", type=float, default=32.5, help="Hz (the pointings' values do not matter)")
     ap.add_argument("--axis-motion", default="stepped", choices=["stepped", "continuous"])
@@ -134,7 +144,8 @@ def main() -> None:
     path.write_text(json.dumps(report, indent=2, default=float) + "\n")
     m, f = r["median_ns"], r["fastest_ns"]
     print(f"[ceiling, {r['samples']:.3g} samples in {r['calls']} calls x 3 regions, {r['repeats']} repeats] ns per "
-          f"sample, median / fastest: bare {m['bare']:.1f} / {f['bare']:.1f}; bare + copy in + read out "
+          f"sample, median / fastest: bare {m['bare']:.1f} / {f['bare']:.1f}; bare in the mission's order "
+          f"{m['bare_mission_order']:.1f} / {f['bare_mission_order']:.1f}; bare + copy in + read out "
           f"{m['least']:.1f} / {f['least']:.1f}; copy alone {m['copy_alone']:.2f} / {f['copy_alone']:.2f}; "
           f"read alone {m['read_alone']:.2f} / {f['read_alone']:.2f}")
     print(f"[ceiling] highest reachable ratio: {r['ceiling_ratio_median']:.3f} (median of paired), "
