@@ -110,7 +110,7 @@ def test_stream_stats_weights_and_fold():
     np.testing.assert_allclose([total, squares], [7 * g.sum(), 7 * np.sum(g * g)], rtol=1e-13)
     # without a fold the stream is its own fold, and the sum its own
     same, st = stream_stats(g.ravel(), None)
-    assert same is not None and np.shares_memory(same, g)
+    assert np.shares_memory(same, g)
     assert st[2] == pytest.approx(g.sum(), rel=1e-13) and st[3] == pytest.approx(np.sum(g * g), rel=1e-13)
 
 

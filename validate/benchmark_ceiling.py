@@ -65,8 +65,8 @@ def measure(days: float, repeats: int, sample_rate: float, axis_motion: str) -> 
              for lo in range(int(a), int(b), engine.chunk)]
     interps = [engine._interp[r.name] for r in engine.regions]  # the very interpolators the engine calls
     buf = np.empty((max(b - a for a, b in calls), 3))
-    pool = ThreadPoolExecutor(max_workers=os.cpu_count() or 1)
-    n_threads = pool._max_workers
+    n_threads = os.cpu_count() or 1
+    pool = ThreadPoolExecutor(max_workers=n_threads)
 
     def copy_in(a: int, b: int) -> None:
         edges = np.linspace(a, b, n_threads + 1).astype(np.int64)
