@@ -17,17 +17,11 @@ from gsc_harmonic.config import MissionConfig
 from gsc_harmonic.pipeline.mission import ChunkPlan, stream_mission
 from gsc_harmonic.pipeline.mission.circle_resampling import NUFFT_METHOD, ONE_PASS_METHOD
 from gsc_harmonic.pipeline.mission.one_pass import FINE_FACTOR, _pieces, fine_circles
-from gsc_harmonic.pipeline.mission.one_pass_kernels import (
-    _pole_cos_sin,
-    atan2_fast,
-    lagrange_stencils,
-    ring_pixels,
-    stencil_values,
-    stats_update,
-)
+from gsc_harmonic.maps.pixel_sums import stats_update
+from gsc_harmonic.pipeline.mission.one_pass_kernels import _pole_cos_sin, lagrange_stencils, stencil_values
 from gsc_harmonic.scan.phase_pieces import PIECE
 from gsc_harmonic.scan.planck import PlanckScan
-from gsc_harmonic.scan.pointing_kernels import quaternion_angles
+from gsc_harmonic.scan.pointing_kernels import atan2_fast, quaternion_angles, ring_pixels
 from gsc_harmonic.scan.quaternions import quaternion_to_pointing
 
 from test_circle_resampling import IRREGULAR, LFI30, NSIDE, TARGET, UNALIGNED, engine, pol_engine  # noqa: F401

@@ -1,8 +1,8 @@
 """Compiled (numba) kernels of the fast pointing: quaternion -> (theta, phi, psi), HEALPix RING pixels.
 
-The time line's pointing where the phases never repeat (:meth:`~gsc_harmonic.scan.planck.PlanckScan.pointing`,
-held axis or continuous axis) and the one-pass bin stage (``pipeline.mission.one_pass_kernels``) use
-them.  Scalar arithmetic only; the callers prepare their inputs.  The quaternion q = (w, x, y, z) of a
+The time line's pointing (:meth:`~gsc_harmonic.scan.planck.PlanckScan.pointing`, held axis or continuous
+axis; where the phases repeat, on each period's first repeat, which is then copied) and the one-pass bin
+stage (``pipeline.mission.one_pass_kernels``) use them.  Scalar arithmetic only; the callers prepare their inputs.  The quaternion q = (w, x, y, z) of a
 pointing (theta, phi, psi) is that of :mod:`gsc_harmonic.scan.quaternions` (R = R_z(phi) R_y(theta)
 R_z(psi); docs/conventions.md, "Fast pointing"):
 

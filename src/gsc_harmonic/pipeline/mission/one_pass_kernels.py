@@ -26,10 +26,9 @@ import numba
 import numpy as np
 
 from ...maps.pixel_sums import stats_update
-from ...scan.pointing_kernels import ATAN_COEFFS, atan2_fast, ring_pixel, ring_pixels
+from ...scan.pointing_kernels import ring_pixel
 
-__all__ = ["ATAN_COEFFS", "BLOCK", "atan2_fast", "ring_pixel", "ring_pixels", "lagrange_stencils", "stencil_values",
-           "stats_update", "bin_circle_pieces"]  # re-exported: the arctangent, pixels (scan), statistics (maps)
+__all__ = ["BLOCK", "lagrange_stencils", "stencil_values", "bin_circle_pieces"]
 
 #: samples per block of :func:`bin_circle_pieces`: its per-sample temporaries (~100 bytes each) stay in L1
 BLOCK = 256
