@@ -9,12 +9,17 @@ Numbers are measured here, printed and saved as JSON; nothing is asserted.
 Parts (``--only`` picks some):
 
 * ``ratio``: samples/s of the end-to-end mission path (``stream_mission``: pointing
-  generation, all regions' interpolation, pixels, running maps, HDF5) against the bare
-  ``ducc0.totalconvolve.Interpolator.interpol`` calls of the same interpolators on the same
-  pointings, split into the same calls as the mission's (one per region and 24-period chunk,
-  2.8e6 samples), in the same process.  Maps only, and with float32 TOD (gzip, the time
-  line's default).  With ``--ratio-short-days`` also the marginal ratio, the added
-  samples' rate between a short and a long mission (what a run pays once left out).
+  generation, all regions' interpolation, pixels, running maps, HDF5) against bare
+  ``ducc0.totalconvolve.Interpolator.interpol`` calls on the same pointings, split into the
+  same calls as the mission's (one per region and 24-period chunk, 2.8e6 samples), in the same
+  process: interpolators built as a user of ducc0 builds them (the same sky, beams and
+  settings, ducc0's own threads in each call).  The mission's engine is built as
+  ``run_mission`` builds it (``split_threads``: each call in pieces on single-threaded
+  interpolators); its ``convolve_pointing`` on the same calls, alone, is timed too
+  (``engine_alone``), so that the ratio mission / engine alone shows what the mission adds to
+  its own interpolation.  Maps only, and with float32 TOD (gzip, the time line's default).
+  With ``--ratio-short-days`` also the marginal ratio, the added samples' rate between a
+  short and a long mission (what a run pays once left out).
 * ``year_off``: one detector (the paper's 30 GHz horn), ``--days`` of mission (default a
   year = 1.0257e9 samples), three regions at the planner's per-region lmax / kmax for 1e-3
   of each region's peak (``--settings configured``: the configuration's) and
@@ -163,6 +168,7 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     from gsc_harmonic.config import MissionConfig, apply_overrides
     from gsc_harmonic.convolve.harmonic import HarmonicEngine
     from gsc_harmonic.pipeline.mission import stream_mission
+    from gsc_harmonic.pipeline.mission.run import split_threads
     from gsc_harmonic.scan.from_config import scan_from_config
     from gsc_harmonic.pipeline.paper_run import build_regions, build_sky, harmonic_settings
 
@@ -170,9 +176,14 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     cfg = apply_overrides(_cfg(days, reuse=False, tod="none"), overrides)
     regions, sky = build_regions(cfg.beam), build_sky(cfg.sky)
     t0 = time.perf_counter()
-    year = scan_from_config(replace(cfg.scan, mission_days=YEAR_DAYS)).n_samples
-    engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year)  # the year's set-up
+    year_scan = scan_from_config(replace(cfg.scan, mission_days=YEAR_DAYS))
+    year = year_scan.n_samples
+    # the mission's engine, as run_mission builds it (the year's set-up)
+    split = split_threads(cfg, year_scan)
+    engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year, split_threads=split)
     setup = time.perf_counter() - t0
+    # bare ducc0: the same interpolators as a user builds them, ducc0's own threads in every call
+    bare_engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year)
 
     def case(n_days: float) -> dict:
         """The scan of ``n_days``, its pointings and its bare and mission runs."""
@@ -185,8 +196,8 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
 
         def bare() -> dict:
             per = {}
-            for r in engine.regions:
-                interp = engine._interp[r.name]  # the very ducc0 Interpolator the engine calls
+            for r in bare_engine.regions:
+                interp = bare_engine._interp[r.name]  # a ducc0 Interpolator, called as its user calls it
                 t0 = time.perf_counter()
                 for a, b in calls:
                     for lo in range(a, b, engine.chunk):
@@ -194,26 +205,34 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
                 per[r.name] = time.perf_counter() - t0
             return per
 
+        def engine_alone() -> float:  # the mission engine's own interpolation, nothing else
+            t0 = time.perf_counter()
+            for a, b in calls:
+                engine.convolve_pointing(ptg[a:b], check=False)
+            return time.perf_counter() - t0
+
         def mission(tod: str) -> dict:
             opts = MissionConfig(ring_set_reuse=False, write_tod=tod != "none", tod_precision="float32",
                                  chunk_periods=24, compression=tod_compression)
             res = stream_mission(scan, engine, tmp / f"ratio_{tod}.h5", options=opts, progress=False)
             return res.timings
 
-        return dict(scan=scan, bare=bare, mission=mission)
+        return dict(scan=scan, bare=bare, mission=mission, engine_alone=engine_alone)
 
     def run(c: dict) -> dict:
         b = c["bare"]()
+        alone = c["engine_alone"]()
         m0, m1 = c["mission"]("none"), c["mission"]("float32")
-        return dict(bare_s=sum(b.values()), bare_per_region_s=b, maps_only=m0, tod_float32=m1,
-                    ratio_maps_only=sum(b.values()) / m0["total_s"], ratio_tod_float32=sum(b.values()) / m1["total_s"])
+        return dict(bare_s=sum(b.values()), bare_per_region_s=b, engine_alone_s=alone, maps_only=m0, tod_float32=m1,
+                    ratio_maps_only=sum(b.values()) / m0["total_s"], ratio_tod_float32=sum(b.values()) / m1["total_s"],
+                    ratio_maps_only_vs_engine_alone=alone / m0["total_s"])
 
     long_case = case(days)
     scan = long_case["scan"]
     short_case = case(short_days) if short_days else None
     out = {"days": days, "short_days": short_days, "samples": scan.n_samples, "engine_setup_s": setup,
            "repeats": repeats, "sample_rate_hz": float(sample_rate), "axis_motion": axis_motion,
-           "tod_compression": tod_compression,
+           "tod_compression": tod_compression, "split_threads": split,
            "phases_repeat": bool(scan.phases_repeat)}
     if short_case is not None:
         out["short_samples"] = short_case["scan"].n_samples
@@ -228,7 +247,7 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     out["ratio_maps_only_median"] = med(runs, "ratio_maps_only")
     out["ratio_tod_float32_median"] = med(runs, "ratio_tod_float32")
     # fastest of the repeats of each (the machine's load only ever slows a run down)
-    fastest = lambda rows, key: min((r[key] if key == "bare_s" else r[key]["total_s"]) for r in rows)
+    fastest = lambda rows, key: min((r[key] if key.endswith("_s") else r[key]["total_s"]) for r in rows)
     out["ratio_maps_only_fastest"] = fastest(runs, "bare_s") / fastest(runs, "maps_only")
     out["ratio_tod_float32_fastest"] = fastest(runs, "bare_s") / fastest(runs, "tod_float32")
     if short_runs:
@@ -240,6 +259,17 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
             out[f"marginal_ratio_{key}_median"] = float(np.median(paired))
             out[f"marginal_ratio_{key}_fastest"] = ((fastest(runs, "bare_s") - fastest(short_runs, "bare_s"))
                                                     / (fastest(runs, key) - fastest(short_runs, key)))
+        paired = [(lr["engine_alone_s"] - sr["engine_alone_s"]) / (lr["maps_only"]["total_s"] - sr["maps_only"]["total_s"])
+                  for sr, lr in zip(short_runs, runs)]
+        out["marginal_ratio_maps_only_vs_engine_alone_paired"] = paired
+        out["marginal_ratio_maps_only_vs_engine_alone_median"] = float(np.median(paired))
+        out["marginal_ratio_maps_only_vs_engine_alone_fastest"] = (
+            (fastest(runs, "engine_alone_s") - fastest(short_runs, "engine_alone_s"))
+            / (fastest(runs, "maps_only") - fastest(short_runs, "maps_only")))
+        paired = [(lr["bare_s"] - sr["bare_s"]) / (lr["engine_alone_s"] - sr["engine_alone_s"])
+                  for sr, lr in zip(short_runs, runs)]
+        out["marginal_ratio_engine_alone_paired"] = paired
+        out["marginal_ratio_engine_alone_median"] = float(np.median(paired))
     out["bare_samples_per_s_median"] = scan.n_samples / med(runs, "bare_s")
     out["maps_only_samples_per_s_median"] = scan.n_samples / float(np.median([r["maps_only"]["total_s"] for r in runs]))
     out["tod_float32_samples_per_s_median"] = scan.n_samples / float(
@@ -368,8 +398,11 @@ def main() -> None:
                 print(f"[ratio, marginal {r['short_days']:g} -> {r['days']:g} days] maps only "
                       f"{r['marginal_ratio_maps_only_median']:.3f} (median of paired) / "
                       f"{r['marginal_ratio_maps_only_fastest']:.3f} (fastest of each); with float32 TOD "
-                      f"{r['marginal_ratio_tod_float32_median']:.3f} / {r['marginal_ratio_tod_float32_fastest']:.3f}",
-                      flush=True)
+                      f"{r['marginal_ratio_tod_float32_median']:.3f} / {r['marginal_ratio_tod_float32_fastest']:.3f}; "
+                      f"maps only against the engine's interpolation alone "
+                      f"{r['marginal_ratio_maps_only_vs_engine_alone_median']:.3f} / "
+                      f"{r['marginal_ratio_maps_only_vs_engine_alone_fastest']:.3f}; engine alone against bare "
+                      f"{r['marginal_ratio_engine_alone_median']:.3f} (median of paired)", flush=True)
         if "year_on" in args.only:
             for chunk in args.chunk_on:
                 r = _run_fresh(dict(days=args.days_on, reuse=True, tod="float64", out=str(tmp / f"year_on_{chunk}"),
