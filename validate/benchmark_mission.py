@@ -9,17 +9,15 @@ Numbers are measured here, printed and saved as JSON; nothing is asserted.
 Parts (``--only`` picks some):
 
 * ``ratio``: samples/s of the end-to-end mission path (``stream_mission``: pointing
-  generation, all regions' interpolation, pixels, running maps, HDF5) against bare
-  ``ducc0.totalconvolve.Interpolator.interpol`` calls on the same pointings, split into the
-  same calls as the mission's (one per region and 24-period chunk, 2.8e6 samples), in the same
-  process: interpolators built as a user of ducc0 builds them (the same sky, beams and
-  settings, ducc0's own threads in each call).  The mission's engine is built as
-  ``run_mission`` builds it (``split_threads``: each call in pieces on single-threaded
-  interpolators); its ``convolve_pointing`` on the same calls, alone, is timed too
-  (``engine_alone``), so that the ratio mission / engine alone shows what the mission adds to
-  its own interpolation.  Maps only, and with float32 TOD (gzip, the time line's default).
-  With ``--ratio-short-days`` also the marginal ratio, the added samples' rate between a
-  short and a long mission (what a run pays once left out).
+  generation, all regions' interpolation, pixels, running maps, HDF5) against the bare
+  ``ducc0.totalconvolve.Interpolator.interpol`` calls of the same interpolators on the same
+  pointings, split into the same calls as the mission's (one per region and 24-period chunk,
+  2.8e6 samples), in the same process.  Maps only, and with float32 TOD (gzip, the time
+  line's default).  The engine's ``convolve_pointing`` on the same calls is timed too
+  (``engine_alone``): mission / engine alone is what the mission's stages add to its own
+  interpolation, and engine alone / bare (nearly the same work) shows how far two timings of
+  one workload scatter on the machine.  With ``--ratio-short-days`` also the marginal ratio,
+  the added samples' rate between a short and a long mission (what a run pays once left out).
 * ``year_off``: one detector (the paper's 30 GHz horn), ``--days`` of mission (default a
   year = 1.0257e9 samples), three regions at the planner's per-region lmax / kmax for 1e-3
   of each region's peak (``--settings configured``: the configuration's) and
@@ -168,7 +166,6 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     from gsc_harmonic.config import MissionConfig, apply_overrides
     from gsc_harmonic.convolve.harmonic import HarmonicEngine
     from gsc_harmonic.pipeline.mission import stream_mission
-    from gsc_harmonic.pipeline.mission.run import split_threads
     from gsc_harmonic.scan.from_config import scan_from_config
     from gsc_harmonic.pipeline.paper_run import build_regions, build_sky, harmonic_settings
 
@@ -176,14 +173,9 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     cfg = apply_overrides(_cfg(days, reuse=False, tod="none"), overrides)
     regions, sky = build_regions(cfg.beam), build_sky(cfg.sky)
     t0 = time.perf_counter()
-    year_scan = scan_from_config(replace(cfg.scan, mission_days=YEAR_DAYS))
-    year = year_scan.n_samples
-    # the mission's engine, as run_mission builds it (the year's set-up)
-    split = split_threads(cfg, year_scan)
-    engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year, split_threads=split)
+    year = scan_from_config(replace(cfg.scan, mission_days=YEAR_DAYS)).n_samples
+    engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year)  # the year's set-up
     setup = time.perf_counter() - t0
-    # bare ducc0: the same interpolators as a user builds them, ducc0's own threads in every call
-    bare_engine = HarmonicEngine(sky, regions, harmonic_settings(cfg), npoints=year)
 
     def case(n_days: float) -> dict:
         """The scan of ``n_days``, its pointings and its bare and mission runs."""
@@ -196,8 +188,8 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
 
         def bare() -> dict:
             per = {}
-            for r in bare_engine.regions:
-                interp = bare_engine._interp[r.name]  # a ducc0 Interpolator, called as its user calls it
+            for r in engine.regions:
+                interp = engine._interp[r.name]  # the very ducc0 Interpolator the engine calls
                 t0 = time.perf_counter()
                 for a, b in calls:
                     for lo in range(a, b, engine.chunk):
@@ -205,7 +197,7 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
                 per[r.name] = time.perf_counter() - t0
             return per
 
-        def engine_alone() -> float:  # the mission engine's own interpolation, nothing else
+        def engine_alone() -> float:  # the engine's interpolation of the same calls, nothing else
             t0 = time.perf_counter()
             for a, b in calls:
                 engine.convolve_pointing(ptg[a:b], check=False)
@@ -232,7 +224,7 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     short_case = case(short_days) if short_days else None
     out = {"days": days, "short_days": short_days, "samples": scan.n_samples, "engine_setup_s": setup,
            "repeats": repeats, "sample_rate_hz": float(sample_rate), "axis_motion": axis_motion,
-           "tod_compression": tod_compression, "split_threads": split,
+           "tod_compression": tod_compression,
            "phases_repeat": bool(scan.phases_repeat)}
     if short_case is not None:
         out["short_samples"] = short_case["scan"].n_samples

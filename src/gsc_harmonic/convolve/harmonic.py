@@ -44,7 +44,6 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from itertools import pairwise
 
@@ -180,28 +179,12 @@ class HarmonicEngine:
         other regions' b_lk are computed.  An unknown region name, another shape, a
         non-complex dtype, a NaN or inf, or an integral <= 0 raises ``ValueError`` (naming
         the region, the field and the value); a ``beam_alm`` that is not a mapping ``TypeError``.
-    split_threads : int
-        0 (default): every ``interpol`` call runs on ducc0's own threads (the settings'
-        ``nthreads``).  n >= 1: the interpolators are built with one thread each, and every
-        call is cut into n contiguous pieces of equal length, interpolated concurrently on n
-        Python threads (ducc0 releases the GIL).  A point's value does not depend on the call
-        it is in, so the results do not depend on n; they are those of interpolators built with
-        one thread, which differ from a multi-threaded build in the last bits (~1e-16
-        relative).  The build (and the b_lk quadrature, which keeps the settings' threads) is
-        the same either way but for its threads; a time-line mission interpolates faster so
-        on this project's test machine (docs/performance.md, "Interpolation in pieces").
     """
 
     def __init__(self, sky: Sky, regions: Sequence[Region],
                  settings: HarmonicSettings | Sequence[HarmonicSettings] | Mapping[str, HarmonicSettings],
                  *, norm: float | None = None, chunk: int = 4_000_000, npoints: int | None = None,
-                 beam_alm: Mapping[str, NDArray[np.complexfloating]] | None = None, split_threads: int = 0):
-        if isinstance(split_threads, bool) or int(split_threads) != split_threads or split_threads < 0:
-            raise ValueError(f"HarmonicEngine: split_threads = {split_threads!r} must be an integer >= 0")
-        #: pieces per interpol call on Python threads (0: ducc0's own threads per call)
-        self.split_threads = int(split_threads)
-        self._pool = (ThreadPoolExecutor(max_workers=self.split_threads, thread_name_prefix="interpol")
-                      if self.split_threads > 1 else None)
+                 beam_alm: Mapping[str, NDArray[np.complexfloating]] | None = None):
         self.sky = sky
         self.regions = list(regions)
         if isinstance(settings, HarmonicSettings):
@@ -258,7 +241,7 @@ class HarmonicEngine:
 
     def _build(self, region: Region, st: HarmonicSettings, blm: NDArray[np.complex128]) -> None:
         t1 = time.perf_counter()
-        nthreads = 1 if self.split_threads else int(st.nthreads)  # split calls: one thread per interpolator
+        nthreads = int(st.nthreads)
         if st.precision == "float64":
             cls, cdt, self._dtype[region.name] = ducc0.totalconvolve.Interpolator, np.complex128, np.float64
         else:
@@ -318,68 +301,30 @@ class HarmonicEngine:
         if progress:
             bar = tqdm(total=len(self.regions) * flat.shape[0], unit="sample", desc="harmonic", leave=False)
         n = flat.shape[0]
-        pieces = self._pieces(n)
-        if len(pieces) > 1:
-            out = self._interpolate_pieces(flat, pieces, bar)
+        calls = max(1, -(-n // self.chunk))
+        bounds = [n * i // calls for i in range(calls + 1)]  # equal calls of at most self.chunk
         for region in self.regions:
-            if len(pieces) > 1:
-                out[region.name] = out[region.name].reshape(ptg.shape[:-1])
-                continue
             t0 = time.perf_counter()
             interp, dt = self._interp[region.name], self._dtype[region.name]
             if n == 0:
                 res = np.empty(0, dtype=np.float64)
-            else:  # ducc0's output (already divided by the norm) is the result: no copy
+            elif calls == 1:  # ducc0's output (already divided by the norm) is the result: no copy
                 res = interp.interpol(np.ascontiguousarray(flat, dtype=dt))[0]
                 res = res if res.dtype == np.float64 else res.astype(np.float64)
                 if bar is not None:
                     bar.update(n)
+            else:
+                res = np.empty(n, dtype=np.float64)
+                for a, b in pairwise(bounds):
+                    res[a:b] = interp.interpol(np.ascontiguousarray(flat[a:b], dtype=dt))[0]
+                    if bar is not None:
+                        bar.update(b - a)
             out[region.name] = res.reshape(ptg.shape[:-1])
-            self._add_time(region.name, time.perf_counter() - t0)
+            self.timings[f"{region.name}/interpol_s"] = self.timings.get(f"{region.name}/interpol_s", 0.0) + \
+                time.perf_counter() - t0
         if bar is not None:
             bar.close()
         return out
-
-    def _interpolate_pieces(self, flat: NDArray[np.float64], pieces: list[tuple[int, int]],
-                            bar: tqdm | None) -> dict[str, NDArray[np.float64]]:
-        """Region name -> G_r (K) at ``flat`` (n, 3), one ``interpol`` call per piece and region.
-
-        Each piece goes through every region in turn, on the pool's threads when calls are split
-        (``split_threads`` > 1), else one piece after the other.  A region's ``interpol_s`` adds
-        its pieces' seconds divided by the threads that ran them at once.
-        """
-        n = flat.shape[0]
-        out = {r.name: np.empty(n, dtype=np.float64) for r in self.regions}
-
-        def piece(ab: tuple[int, int]) -> tuple[int, list[float]]:
-            a, b = ab
-            seconds = []
-            for region in self.regions:
-                t0 = time.perf_counter()
-                interp, dt = self._interp[region.name], self._dtype[region.name]
-                out[region.name][a:b] = interp.interpol(np.ascontiguousarray(flat[a:b], dtype=dt))[0]
-                seconds.append(time.perf_counter() - t0)
-            return b - a, seconds
-
-        at_once = 1 if self._pool is None else min(self.split_threads, len(pieces))
-        for m, seconds in (self._pool.map(piece, pieces) if self._pool is not None else map(piece, pieces)):
-            for region, t in zip(self.regions, seconds):
-                self._add_time(region.name, t / at_once)
-            if bar is not None:
-                bar.update(m * len(self.regions))
-        return out
-
-    def _add_time(self, region: str, seconds: float) -> None:
-        key = f"{region}/interpol_s"
-        self.timings[key] = self.timings.get(key, 0.0) + seconds
-
-    def _pieces(self, n: int) -> list[tuple[int, int]]:
-        """(start, stop) of each ``interpol`` call on ``n`` samples: equal calls of at most ``chunk``
-        samples, each cut in ``split_threads`` equal pieces (none empty) when calls are split."""
-        calls = max(1, -(-n // self.chunk))
-        cuts = calls * max(1, min(self.split_threads, n // calls))
-        bounds = [n * i // cuts for i in range(cuts + 1)]
-        return list(pairwise(bounds))
 
 
 def _nalm(lmax: int, kmax: int) -> int:

@@ -25,17 +25,12 @@ from .circle_resampling import NUFFT_METHOD, ONE_PASS_METHOD, CircleSpec, circle
 
 log = logging.getLogger(__name__)
 
-__all__ = ["ChunkPlan", "interpolates_every_sample", "mission_npoints", "resamples_circles"]
+__all__ = ["ChunkPlan", "mission_npoints", "resamples_circles"]
 
 
 def resamples_circles(scan: PlanckScan, ring_set_reuse: bool) -> bool:
     """Whether a mission's time line comes from resampled circles: reuse on, axis held, phases not repeating."""
     return bool(ring_set_reuse and scan.axis_motion == "stepped" and not scan.phases_repeat)
-
-
-def interpolates_every_sample(scan: PlanckScan, ring_set_reuse: bool) -> bool:
-    """Whether a mission interpolates every sample of its time line: neither ring sets nor resampled circles."""
-    return not (ring_set_reuse and scan.phases_repeat) and not resamples_circles(scan, ring_set_reuse)
 
 
 def mission_npoints(scan: PlanckScan, ring_set_reuse: bool, lmax: int | None = None) -> int:

@@ -21,53 +21,28 @@ from ...io.run_dir import check_resumable_dir
 from ...io.run_manifest import begin_run, finish_run, read_manifest, run_identity
 from ...maps.pol_binning import POL_RCOND_THRESHOLD
 from ...scan.from_config import scan_from_config
-from ...scan.planck import PlanckScan
 from ..paper_run import build_regions, build_sky, harmonic_settings
 from ..summary import run_summary
-from .chunking import interpolates_every_sample, mission_npoints
+from .chunking import mission_npoints
 from .layout import MISSION_FILE, PARTIAL_FILE, check_resumable, read_maps, read_state
 from .stream import MissionResult, stream_mission
 
 log = logging.getLogger(__name__)
 
-__all__ = ["run_mission", "mission_summary", "mission_identity", "config_identity", "interpolator_threads",
-           "split_threads"]
+__all__ = ["run_mission", "mission_summary", "mission_identity", "config_identity"]
 
 
 def mission_identity(cfg: RunConfig) -> dict[str, Any]:
     """What must match to resume a configured mission (``run.json``'s and ``mission.h5``'s ``identity``).
 
     :func:`~gsc_harmonic.io.run_manifest.run_identity` (the configuration, ``output.nside``
-    included, and the sha256 of every input file) and ``threads``, the threads each region's
-    interpolator is built with (:func:`interpolator_threads`).  ducc0's results differ in the
-    last bits (~1e-16 relative) between those counts, so a mission continued with another
-    count would not equal an uninterrupted one (docs/mission.md).
+    included, and the sha256 of every input file) and ``threads``, the thread count of the
+    interpolation: ``engine.nthreads``, or ducc0's default when it is 0.  ducc0's results
+    differ in the last bits (~1e-16 relative) between thread counts, so a mission continued
+    with another count would not equal an uninterrupted one (docs/mission.md).
     """
-    return run_identity(cfg, threads=interpolator_threads(cfg))
-
-
-def split_threads(cfg: RunConfig, scan: PlanckScan) -> int:
-    """``HarmonicEngine(split_threads=...)`` of the mission ``cfg`` on ``scan``.
-
-    A mission that interpolates every sample (:func:`~.chunking.interpolates_every_sample`)
-    cuts each call into pieces on ``engine.nthreads`` threads (ducc0's default when 0), which
-    is faster than ducc0's own threads there (docs/performance.md, "Interpolation in pieces");
-    ring sets and resampled circles, whose interpolators' set-up weighs more, keep ducc0's: 0.
-    """
-    if not interpolates_every_sample(scan, cfg.mission.ring_set_reuse):
-        return 0
-    return int(cfg.engine.nthreads) or int(ducc0.misc.thread_pool_size())
-
-
-def interpolator_threads(cfg: RunConfig) -> int:
-    """Threads each interpolator of the mission ``cfg`` is built with.
-
-    1 where calls are split (:func:`split_threads`; the values then do not depend on the count
-    of pieces), else ``engine.nthreads``, or ducc0's default when it is 0.
-    """
-    if split_threads(cfg, scan_from_config(cfg.scan)):
-        return 1
-    return int(cfg.engine.nthreads) or int(ducc0.misc.thread_pool_size())
+    threads = int(cfg.engine.nthreads) or int(ducc0.misc.thread_pool_size())
+    return run_identity(cfg, threads=threads)
 
 
 def config_identity(cfg: RunConfig) -> str:
@@ -145,8 +120,7 @@ def run_mission(cfg: RunConfig, out_dir: str | os.PathLike, *, resume: bool = Fa
         settings = harmonic_settings(cfg)
         engine = HarmonicEngine(sky, regions, settings, norm=norm,
                                 npoints=mission_npoints(scan, cfg.mission.ring_set_reuse,
-                                                        lmax=max(s.lmax for s in settings)),
-                                split_threads=split_threads(cfg, scan))
+                                                        lmax=max(s.lmax for s in settings)))
         timings["engine_setup_s"] = time.perf_counter() - t0
         timings.update({f"harmonic/{k}": v for k, v in engine.timings.items()})
         try:
