@@ -17,8 +17,9 @@ This script times exactly that much: the same calls (one per region and 24-perio
 configuration ``benchmark_mission.py`` uses, the planner's lmax/kmax for 1e-3), each call's pointings
 first copied from a precomputed array into a reused buffer (``numpy.copyto``, on both cores) and every
 output then read once (its sum, ``numpy.add.reduce``, the cheapest read; the regions on both cores),
-against the bare calls on the precomputed pointings.  Its ratio bare / (bare + copy + read) is an upper bound for ``benchmark_mission.py``'s ratio
-on this machine: a mission whose pointing and maps cost nothing beyond that traffic would reach it.
+against the bare calls on the precomputed pointings.  Its ratio bare / (bare + copy + read) is an upper
+bound for ``benchmark_mission.py``'s ratio on this machine: a mission whose pointing and maps cost nothing
+beyond that traffic would reach it.
 ``benchmark_mission.py``'s bare loop calls one region's interpolator on every chunk before the next
 region's; a mission (and the copy-and-read workload here) calls every region on one chunk before the
 next chunk, so each interpolator finds less of its data in the caches.  The bare calls in that order

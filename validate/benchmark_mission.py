@@ -244,24 +244,21 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     out["ratio_tod_float32_fastest"] = fastest(runs, "bare_s") / fastest(runs, "tod_float32")
     if short_runs:
         out["short_runs"] = short_runs
-        for key in ("maps_only", "tod_float32"):
-            paired = [(lr["bare_s"] - sr["bare_s"]) / (lr[key]["total_s"] - sr[key]["total_s"])
+        seconds = lambda r, key: r[key] if key.endswith("_s") else r[key]["total_s"]
+
+        def marginal(name: str, num: str, den: str) -> None:
+            """out[marginal_ratio_<name>_*]: (num(long) - num(short)) / (den(long) - den(short)), paired and fastest."""
+            paired = [(seconds(lr, num) - seconds(sr, num)) / (seconds(lr, den) - seconds(sr, den))
                       for sr, lr in zip(short_runs, runs)]
-            out[f"marginal_ratio_{key}_paired"] = paired
-            out[f"marginal_ratio_{key}_median"] = float(np.median(paired))
-            out[f"marginal_ratio_{key}_fastest"] = ((fastest(runs, "bare_s") - fastest(short_runs, "bare_s"))
-                                                    / (fastest(runs, key) - fastest(short_runs, key)))
-        paired = [(lr["engine_alone_s"] - sr["engine_alone_s"]) / (lr["maps_only"]["total_s"] - sr["maps_only"]["total_s"])
-                  for sr, lr in zip(short_runs, runs)]
-        out["marginal_ratio_maps_only_vs_engine_alone_paired"] = paired
-        out["marginal_ratio_maps_only_vs_engine_alone_median"] = float(np.median(paired))
-        out["marginal_ratio_maps_only_vs_engine_alone_fastest"] = (
-            (fastest(runs, "engine_alone_s") - fastest(short_runs, "engine_alone_s"))
-            / (fastest(runs, "maps_only") - fastest(short_runs, "maps_only")))
-        paired = [(lr["bare_s"] - sr["bare_s"]) / (lr["engine_alone_s"] - sr["engine_alone_s"])
-                  for sr, lr in zip(short_runs, runs)]
-        out["marginal_ratio_engine_alone_paired"] = paired
-        out["marginal_ratio_engine_alone_median"] = float(np.median(paired))
+            out[f"marginal_ratio_{name}_paired"] = paired
+            out[f"marginal_ratio_{name}_median"] = float(np.median(paired))
+            out[f"marginal_ratio_{name}_fastest"] = ((fastest(runs, num) - fastest(short_runs, num))
+                                                     / (fastest(runs, den) - fastest(short_runs, den)))
+
+        marginal("maps_only", "bare_s", "maps_only")
+        marginal("tod_float32", "bare_s", "tod_float32")
+        marginal("maps_only_vs_engine_alone", "engine_alone_s", "maps_only")
+        marginal("engine_alone", "bare_s", "engine_alone_s")
     out["bare_samples_per_s_median"] = scan.n_samples / med(runs, "bare_s")
     out["maps_only_samples_per_s_median"] = scan.n_samples / float(np.median([r["maps_only"]["total_s"] for r in runs]))
     out["tod_float32_samples_per_s_median"] = scan.n_samples / float(

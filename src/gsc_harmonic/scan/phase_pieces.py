@@ -193,7 +193,7 @@ class HalfPhase:
         A' = c_B A + s_B B and B' = c_B B - s_B A (two multiplications and an addition per component and
         sample).
         """
-        if self.table is not None:
-            return self._table_offset(lo, hi), a, b
-        start, ch, sh = self.piece_start(lo, hi)
-        return int(lo) - start, ch * a + sh * b, ch * b - sh * a
+        j0, ch, sh = self.kernel_piece(lo, hi)
+        if self.table is not None:  # A, B themselves (not 1 A + 0 B, which turns a -0.0 into +0.0)
+            return j0, a, b
+        return j0, ch * a + sh * b, ch * b - sh * a

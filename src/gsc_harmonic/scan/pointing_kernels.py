@@ -2,9 +2,9 @@
 
 The time line's pointing (:meth:`~gsc_harmonic.scan.planck.PlanckScan.pointing`, held axis or continuous
 axis; where the phases repeat, on each period's first repeat, which is then copied) and the one-pass bin
-stage (``pipeline.mission.one_pass_kernels``) use them.  Scalar arithmetic only; the callers prepare their inputs.  The quaternion q = (w, x, y, z) of a
-pointing (theta, phi, psi) is that of :mod:`gsc_harmonic.scan.quaternions` (R = R_z(phi) R_y(theta)
-R_z(psi); docs/conventions.md, "Fast pointing"):
+stage (``pipeline.mission.one_pass_kernels``) use them.  Scalar arithmetic only; the callers prepare their
+inputs.  The quaternion q = (w, x, y, z) of a pointing (theta, phi, psi) is that of
+:mod:`gsc_harmonic.scan.quaternions` (R = R_z(phi) R_y(theta) R_z(psi); docs/conventions.md, "Fast pointing"):
 
 * theta = 2 atan2(|(x, y)|, |(w, z)|), in [0, pi];
 * with a = atan2(z, w), b = atan2(x, y): phi = a - b wrapped to [0, 2 pi] (2 pi only by rounding), psi = a + b

@@ -125,7 +125,9 @@ def _pieces(scan: PlanckScan, plan: ChunkPlan, periods: range, n_lane: int = 1):
 
 
 def _append_row(half, ab, i: int, lo: int, hi: int, rows: list, abq: list) -> None:
-    """Row (i, lo, hi, j0) and the detectors' (A', B') of samples lo <= k < hi of one piece (``HalfPhase.held_piece``)."""
+    """Row (i, lo, hi, j0) and the detectors' (A', B') of samples lo <= k < hi of one piece (``HalfPhase.held_piece``).
+
+    j0 depends on lo and hi alone, so every detector's is the first's."""
     held = [half.held_piece(lo, hi, a[i], b[i]) for a, b in ab]
     rows.append((i, lo, hi, held[0][0]))
     abq.append([(qa, qb) for _, qa, qb in held])
