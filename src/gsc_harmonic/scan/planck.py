@@ -79,6 +79,9 @@ DEFAULT_DETECTORS: tuple[Detector, ...] = (
 
 
 _BLOCK = 64
+#: knots per cached block of a continuous axis's (A, B): a block's numpy set-up costs ~0.5 ms whatever
+#: its size up to ~256 knots, so 64 knots (2 h at one knot per spin) cost ~4 ns per sample, 1024 ~0.6
+_KNOT_BLOCK = 1024
 #: longest repeat (samples) that :meth:`PlanckScan.pointing` computes once and copies (24 MiB of pointing)
 MAX_REPEAT_SAMPLES = 1 << 20
 
@@ -91,8 +94,8 @@ def _block_quaternions(scan: "PlanckScan", block: int, detector: Detector) -> ND
 
 @functools.lru_cache(maxsize=16)
 def _block_knot_quaternions(scan: "PlanckScan", block: int, detector: Detector) -> NDArray[np.float64]:
-    """(A, B) at knots j = block * _BLOCK ... + _BLOCK - 1 (t_j = j * knot spacing), shape (_BLOCK, 2, 4)."""
-    t = (block * _BLOCK + np.arange(_BLOCK)) * scan.knot_spacing
+    """(A, B) at knots j = block * _KNOT_BLOCK ... + _KNOT_BLOCK - 1 (t_j = j * knot spacing), (_KNOT_BLOCK, 2, 4)."""
+    t = (block * _KNOT_BLOCK + np.arange(_KNOT_BLOCK)) * scan.knot_spacing
     return _axis_quaternions(scan, scan.spin_axis_at(t), detector)
 
 
@@ -453,10 +456,10 @@ class PlanckScan:
     def _knot_quaternions(self, j0: int, j1: int, detector: Detector) -> NDArray[np.float64]:
         """(A, B) at knots j0 <= j <= j1, (n, 2, 4), in fixed cached blocks (same bits for any caller)."""
         out = np.empty((j1 - j0 + 1, 2, 4))
-        for blk in range(j0 // _BLOCK, j1 // _BLOCK + 1):
-            lo, hi = max(j0, blk * _BLOCK), min(j1, blk * _BLOCK + _BLOCK - 1)
-            out[lo - j0:hi - j0 + 1] = _block_knot_quaternions(self, blk, detector)[lo - blk * _BLOCK:
-                                                                                      hi - blk * _BLOCK + 1]
+        nb = _KNOT_BLOCK
+        for blk in range(j0 // nb, j1 // nb + 1):
+            lo, hi = max(j0, blk * nb), min(j1, blk * nb + nb - 1)
+            out[lo - j0:hi - j0 + 1] = _block_knot_quaternions(self, blk, detector)[lo - blk * nb:hi - blk * nb + 1]
         return out
 
     def _pointing_knots(self, k0: int, k1: int, detector: Detector, nthreads: int, out: NDArray,

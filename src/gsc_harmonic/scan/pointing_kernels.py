@@ -236,16 +236,35 @@ def knot_pointing(pieces, rot, tab_c, tab_s, start, step, knot0: int, knot_last:
         ch, sh = rot[pc, 0], rot[pc, 1]
         for b0 in range(0, n_piece, BLOCK):
             n = min(BLOCK, n_piece - b0)
-            for i in range(n):
-                x = float(k0 + b0 + i) * knots_per_sample
-                j = max(min(int(math.floor(x)), knot_last), knot0)  # x may round below the caller's first knot
-                f = x - j
-                col = j - knot0
-                cj, sj = tab_c[j0 + b0 + i], tab_s[j0 + b0 + i]
-                c = cj * ch - sj * sh
-                s = cj * sh + sj * ch
-                for h in range(4):
-                    q[h, i] = (step[h, col] * f + start[h, col]) * c + (step[4 + h, col] * f + start[4 + h, col]) * s
+            first = max(min(int(math.floor(float(k0 + b0) * knots_per_sample)), knot_last), knot0)
+            last = max(min(int(math.floor(float(k0 + b0 + n - 1) * knots_per_sample)), knot_last), knot0)
+            if first == last:  # one knot interval (most blocks): its tables' columns are scalars, and the loop vectorises
+                col = first - knot0
+                sa0, sa1, sa2, sa3 = start[0, col], start[1, col], start[2, col], start[3, col]
+                sb0, sb1, sb2, sb3 = start[4, col], start[5, col], start[6, col], start[7, col]
+                da0, da1, da2, da3 = step[0, col], step[1, col], step[2, col], step[3, col]
+                db0, db1, db2, db3 = step[4, col], step[5, col], step[6, col], step[7, col]
+                for i in range(n):
+                    f = float(k0 + b0 + i) * knots_per_sample - first
+                    cj, sj = tab_c[j0 + b0 + i], tab_s[j0 + b0 + i]
+                    c = cj * ch - sj * sh
+                    s = cj * sh + sj * ch
+                    q[0, i] = (da0 * f + sa0) * c + (db0 * f + sb0) * s
+                    q[1, i] = (da1 * f + sa1) * c + (db1 * f + sb1) * s
+                    q[2, i] = (da2 * f + sa2) * c + (db2 * f + sb2) * s
+                    q[3, i] = (da3 * f + sa3) * c + (db3 * f + sb3) * s
+            else:
+                for i in range(n):
+                    x = float(k0 + b0 + i) * knots_per_sample
+                    j = max(min(int(math.floor(x)), knot_last), knot0)  # x may round below the caller's first knot
+                    f = x - j
+                    col = j - knot0
+                    cj, sj = tab_c[j0 + b0 + i], tab_s[j0 + b0 + i]
+                    c = cj * ch - sj * sh
+                    s = cj * sh + sj * ch
+                    for h in range(4):
+                        q[h, i] = ((step[h, col] * f + start[h, col]) * c
+                                   + (step[4 + h, col] * f + start[4 + h, col]) * s)
             _block_angles(n, q, ang, r)
             _block_store(n, ang, r, nside, out, pix, at + b0)
 
