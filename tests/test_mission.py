@@ -491,6 +491,35 @@ def test_bin_stage_equals_coadd_of_the_time_line(reuse):
                                        rtol=1e-12)
 
 
+@pytest.mark.parametrize("n_det", [1, 2])
+def test_bin_stage_without_a_fold_bins_streams_in_groups_with_the_same_bits(n_det):
+    # a continuous axis: every sample binned (no fold); one detector's three streams go to two threads
+    # (stream_groups: a, then b and c), two detectors' to one thread each; the bits do not depend on it
+    scan = PlanckScan(sample_rate=1.0, spin_period=60.0, pointing_period=600.0, mission_duration=5 * 600.0,
+                      axis_motion="continuous", detectors=SCAN.detectors[:n_det])
+    plan = _plan(scan, ring_set_reuse=False)
+    assert plan.fold(1) is None and plan.weight == 1
+    rng = np.random.default_rng(5)
+    _, pix = ChunkPointing(scan, plan)(1)
+    m = pix.size // n_det
+    regions = ["a", "b", "c"]
+    sig = [{r: rng.normal(size=m) * np.exp(rng.uniform(-5, 5, m)) for r in regions} for _ in range(n_det)]
+    sums, hits, stats = bin_chunk(plan, 1, pix, sig, regions, workers=ThreadPoolExecutor(2))[:3]
+    for x, y in zip((sums, hits, stats), bin_chunk(plan, 1, pix, sig, regions)[:3]):
+        np.testing.assert_array_equal(x, y)
+    for i in range(n_det):
+        p = pix[i * m:(i + 1) * m]
+        np.testing.assert_array_equal(hits[i], np.bincount(p, minlength=plan.npix))
+        for j, r in enumerate(regions):
+            line = sig[i][r]
+            np.testing.assert_array_equal(sums[i, j], np.bincount(p, weights=line, minlength=plan.npix))
+            assert stats[i, j, 0] == line.min() and stats[i, j, 1] == line.max()
+            # any order of additions is within n ulp of the sum of |line| (values spanning e^+-5)
+            tol = np.finfo(float).eps * m
+            assert abs(stats[i, j, 2] - line.sum()) <= tol * np.sum(np.abs(line))
+            assert abs(stats[i, j, 3] - np.sum(line ** 2)) <= tol * np.sum(line ** 2)
+
+
 def test_state_plus_and_maps():
     st = MissionState.empty(1, 2, 12 * NSIDE ** 2)
     sums = np.zeros((1, 2, st.hits.shape[1]))

@@ -4,7 +4,7 @@ import pytest
 
 from gsc_harmonic.maps.binning import bin_streams
 from gsc_harmonic.maps.pixel_sums import add_streams_at_pixels, fold_with_stats, value_stats
-from gsc_harmonic.pipeline.mission.binning import stream_stats
+from gsc_harmonic.pipeline.mission.binning import stream_groups, stream_stats
 
 
 @pytest.fixture
@@ -146,3 +146,58 @@ def test_fold_with_stats_says_nan_and_refuses_a_wrong_fold():
     np.testing.assert_array_equal(fold_with_stats(h, (1, 2, 4))[1], [np.nan, np.nan, np.nan, np.inf])
     with pytest.raises(ValueError, match=r"shape \(24,\) does not fold as \(2, 4, 4\)"):
         fold_with_stats(np.zeros(24), (2, 4, 4))
+
+
+def test_sums_with_stats_keep_bincounts_bits_and_give_numpys_reductions(stream):
+    pix, v, npix = stream
+    streams = [v, v[::-1].copy(), np.exp(v / 50.0)]
+    sums, hits, st = np.zeros((3, npix)), np.zeros(npix, dtype=np.int64), np.empty((3, 4))
+    add_streams_at_pixels(pix, streams, sums, hits, stats=st)
+    for r, x in enumerate(streams):  # the statistics do not touch the sums' order of additions
+        np.testing.assert_array_equal(sums[r], np.bincount(pix, weights=x, minlength=npix))
+        assert st[r, 0] == x.min() and st[r, 1] == x.max()
+        # block partial sums against numpy's pairwise ones: both within n ulp of the sum of |x| (any order's
+        # bound); the values span e^+-5, so a skipped or doubled block (256 samples) misses by far more
+        scale = np.finfo(float).eps * x.size
+        assert abs(st[r, 2] - np.sum(x)) <= scale * np.sum(np.abs(x))
+        assert abs(st[r, 3] - np.sum(x * x)) <= scale * np.sum(x * x)
+    np.testing.assert_array_equal(hits, np.bincount(pix, minlength=npix))
+    # a stream's statistics are the same bits in any group of streams, with or without the hits
+    alone = np.empty((1, 4))
+    add_streams_at_pixels(pix, streams[2:], np.zeros((1, npix)), None, stats=alone)
+    np.testing.assert_array_equal(alone[0], st[2])
+    # hits=None counts none; a NaN makes its stream's row NaN only
+    w = v.copy()
+    w[5000] = np.nan
+    two = np.empty((2, 4))
+    add_streams_at_pixels(pix, [v, w], np.zeros((2, npix)), None, stats=two)
+    np.testing.assert_array_equal(two[0], st[0])
+    assert np.all(np.isnan(two[1]))
+    with pytest.raises(ValueError, match=r"stats must have shape \(2, 4\), got \(3, 4\)"):
+        add_streams_at_pixels(pix, [v, w], np.zeros((2, npix)), None, stats=st)
+
+
+def test_bin_streams_stats_and_hits_options(stream):
+    pix, v, npix = stream
+    st = np.empty((2, 4))
+    sums, hits = bin_streams(pix, [v, 2.0 * v], npix, weight=3, stats_out=st)
+    np.testing.assert_array_equal(sums[1], 3 * np.bincount(pix, weights=2.0 * v, minlength=npix))
+    np.testing.assert_array_equal(hits, 3 * np.bincount(pix, minlength=npix))
+    assert st[1, 1] == 2.0 * v.max() and st[1, 2] == pytest.approx(2.0 * v.sum(), rel=1e-12)  # not weighted
+    same, none = bin_streams(pix, [v, 2.0 * v], npix, weight=3, count_hits=False)
+    assert none is None
+    np.testing.assert_array_equal(same, sums)
+    with pytest.raises(ValueError, match="stats_out .* needs fold=None"):
+        bin_streams(np.tile(pix[:10], 4), [np.zeros(40)], npix, fold=(2, 2, 10), stats_out=np.empty((1, 4)))
+
+
+@pytest.mark.parametrize("n_streams, n_det, n_workers, groups", [
+    (3, 1, 2, [(0, 1), (1, 3)]),    # one detector on two threads: a stream and the hits, the other two streams
+    (3, 2, 2, [(0, 3)]),            # two detectors already keep two threads busy
+    (3, 1, 1, [(0, 3)]),
+    (3, 1, 8, [(0, 1), (1, 2), (2, 3)]),
+    (2, 3, 4, [(0, 1), (1, 2)]),
+    (0, 1, 2, [(0, 0)]),            # no stream: one group for the hits
+])
+def test_stream_groups(n_streams, n_det, n_workers, groups):
+    assert stream_groups(n_streams, n_det, n_workers) == groups

@@ -12,19 +12,37 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["add_streams_at_pixels", "fold_with_stats", "stats_update", "value_stats"]
+__all__ = ["STATS_BLOCK", "add_streams_at_pixels", "fold_with_stats", "stats_update", "value_stats"]
+
+
+#: samples per block of :func:`add_streams_at_pixels`' pass with statistics: each stream's block is read for its
+#: statistics and, still in the first level of cache, summed (256: 6.7 against 7.3-7.9 ns per sample for 512-2048,
+#: three streams on two threads, nside 128)
+STATS_BLOCK = 256
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _add_streams(bins, streams, sums, hits) -> int:
-    npix = hits.shape[0]
-    for i in range(bins.shape[0]):
-        p = bins[i]
-        if p < 0 or p >= npix:
-            return i
-        hits[p] += 1
+def _add_streams(bins, streams, sums, hits, count, st, with_stats) -> int:
+    npix = sums.shape[1]
+    n = bins.shape[0]
+    if with_stats:
         for r in range(len(streams)):
-            sums[r, p] += streams[r][i]
+            st[r, 0], st[r, 1], st[r, 2], st[r, 3] = np.inf, -np.inf, 0.0, 0.0
+    for b0 in range(0, n, STATS_BLOCK):
+        b1 = min(b0 + STATS_BLOCK, n)
+        if with_stats:
+            for r in range(len(streams)):
+                g = streams[r]  # one tuple look-up per block: indexed per sample, the statistics do not vectorise
+                row = st[r]
+                stats_update(b1 - b0, g[b0:b1], row)
+        for i in range(b0, b1):
+            p = bins[i]
+            if p < 0 or p >= npix:
+                return i
+            if count:
+                hits[p] += 1
+            for r in range(len(streams)):
+                sums[r, p] += streams[r][i]
     return -1
 
 
@@ -34,7 +52,7 @@ def _refuse(bins: NDArray, bad: int, npix: int) -> None:
 
 
 def add_streams_at_pixels(bins: NDArray[np.integer], streams, sums: NDArray[np.float64],
-                          hits: NDArray[np.int64]) -> None:
+                          hits: NDArray[np.int64] | None, stats: NDArray[np.float64] | None = None) -> None:
     """sums[r, bins[i]] += streams[r][i] for every stream r and sample i, and hits[bins[i]] += 1, in one pass.
 
     Row r is ``numpy.bincount(bins, streams[r])``, bit for bit (the same additions in the same order,
@@ -43,9 +61,15 @@ def add_streams_at_pixels(bins: NDArray[np.integer], streams, sums: NDArray[np.f
     sample and stream here), and one pass overlaps the streams' chains (3.1 ns per sample for three
     streams and the hits, against 7.0 for separate passes on two threads; 2.8e6 samples, nside 32).
     ``streams``: a sequence of (n,) arrays, summed in float64 (made contiguous, and cast to float64
-    unless they share a dtype, only where they are not already).
+    unless they share a dtype, only where they are not already).  ``hits``: None counts none.
 
-    Raises ValueError, naming the sample, for a bin outside [0, len(hits)) (the sums then hold the
+    ``stats`` (len(streams), 4), optional, gets each stream's (min, max, sum, sum of squares) from the
+    same pass: per block of :data:`STATS_BLOCK` samples :func:`stats_update` (its four partial sums),
+    added to the running sums block after block, so a fixed order and fixed bits whatever the caller's
+    threads (though not :func:`value_stats`' over the whole stream); a NaN in a stream makes its row
+    NaN.  Each stream is then read from memory once, for its sums and its statistics.
+
+    Raises ValueError, naming the sample, for a bin outside [0, sums.shape[1]) (the sums then hold the
     samples before it).
     """
     streams = [np.asarray(v) for v in streams]
@@ -53,9 +77,17 @@ def add_streams_at_pixels(bins: NDArray[np.integer], streams, sums: NDArray[np.f
     dtype = dtypes.pop() if len(dtypes) == 1 else np.float64
     # one array type for all (dtype and layout): the kernel indexes them as one tuple; no copy when they are
     streams = tuple(np.ascontiguousarray(v, dtype=dtype) for v in streams)
+    npix = sums.shape[1]
+    if stats is not None and stats.shape != (len(streams), 4):
+        raise ValueError(f"add_streams_at_pixels: stats must have shape {(len(streams), 4)}, got {stats.shape}")
+    st = np.empty((0, 4)) if stats is None or not streams else stats
     if not streams:  # the hits alone: one stream of zeros, summed into a scratch row
-        streams, sums = (np.zeros(np.shape(bins)[0]),), np.zeros((1, hits.shape[0]))
-    _refuse(bins, _add_streams(bins, streams, sums, hits), hits.shape[0])
+        streams, sums = (np.zeros(np.shape(bins)[0]),), np.zeros((1, npix))
+    count = hits is not None
+    h = hits if count else np.empty(0, dtype=np.int64)
+    _refuse(bins, _add_streams(bins, streams, sums, h, count, st, st.shape[0] > 0), npix)
+    if st.shape[0]:
+        st[st[:, 2] != st[:, 2], :2] = np.nan  # a NaN (or +inf and -inf): min and max, which skip NaN, say so too
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
