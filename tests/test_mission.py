@@ -492,9 +492,9 @@ def test_bin_stage_equals_coadd_of_the_time_line(reuse):
 
 
 @pytest.mark.parametrize("n_det", [1, 2])
-def test_bin_stage_without_a_fold_bins_streams_in_groups_with_the_same_bits(n_det):
-    # a continuous axis: every sample binned (no fold); one detector's three streams go to two threads
-    # (stream_groups: a, then b and c), two detectors' to one thread each; the bits do not depend on it
+def test_bin_stage_without_a_fold_keeps_the_bits_on_threads(n_det):
+    # a continuous axis: every sample binned (no fold); each detector's sums run beside the streams'
+    # statistics on the workers; the bits do not depend on it
     scan = PlanckScan(sample_rate=1.0, spin_period=60.0, pointing_period=600.0, mission_duration=5 * 600.0,
                       axis_motion="continuous", detectors=SCAN.detectors[:n_det])
     plan = _plan(scan, ring_set_reuse=False)

@@ -4,7 +4,7 @@ import pytest
 
 from gsc_harmonic.maps.binning import bin_streams
 from gsc_harmonic.maps.pixel_sums import add_streams_at_pixels, fold_with_stats, value_stats
-from gsc_harmonic.pipeline.mission.binning import stream_groups, stream_stats
+from gsc_harmonic.pipeline.mission.binning import stream_stats
 
 
 @pytest.fixture
@@ -77,6 +77,9 @@ def test_pixels_outside_the_map_are_refused_by_name(stream, bad):
         add_streams_at_pixels(pix, [v, v], np.zeros((2, npix)), np.zeros(npix, dtype=np.int64))
     with pytest.raises(ValueError, match="at sample 777"):
         bin_streams(pix, [v], npix)
+    pix[0] = bad  # the very first sample (no run open yet; -1 is not "the open run")
+    with pytest.raises(ValueError, match=f"pixel index {bad} at sample 0 is outside"):
+        add_streams_at_pixels(pix, [v], np.zeros((1, npix)), np.zeros(npix, dtype=np.int64))
 
 
 @pytest.mark.parametrize("n", [0, 1, 3, 4, 5, 100_003])
@@ -148,56 +151,37 @@ def test_fold_with_stats_says_nan_and_refuses_a_wrong_fold():
         fold_with_stats(np.zeros(24), (2, 4, 4))
 
 
-def test_sums_with_stats_keep_bincounts_bits_and_give_numpys_reductions(stream):
-    pix, v, npix = stream
-    streams = [v, v[::-1].copy(), np.exp(v / 50.0)]
-    sums, hits, st = np.zeros((3, npix)), np.zeros(npix, dtype=np.int64), np.empty((3, 4))
-    add_streams_at_pixels(pix, streams, sums, hits, stats=st)
-    for r, x in enumerate(streams):  # the statistics do not touch the sums' order of additions
+def test_runs_of_a_pixel_and_revisits_keep_bincounts_bits():
+    # long runs in one pixel (a slow scan at low nside), pixels revisited after others, a run at the very
+    # end, single samples: each run is summed in registers from the pixel's sum so far
+    rng = np.random.default_rng(4)
+    npix = 48
+    lengths = rng.integers(1, 40, 400)
+    pix = np.repeat(rng.integers(0, npix, lengths.size), lengths).astype(np.int64)
+    streams = [np.exp(rng.uniform(-5, 5, pix.size)) * rng.choice([-1.0, 1.0], pix.size) for _ in range(3)]
+    sums, hits = np.full((3, npix), 0.0), np.zeros(npix, dtype=np.int64)
+    add_streams_at_pixels(pix, streams, sums, hits)
+    for r, x in enumerate(streams):
         np.testing.assert_array_equal(sums[r], np.bincount(pix, weights=x, minlength=npix))
-        assert st[r, 0] == x.min() and st[r, 1] == x.max()
-        # block partial sums against numpy's pairwise ones: both within n ulp of the sum of |x| (any order's
-        # bound); the values span e^+-5, so a skipped or doubled block (256 samples) misses by far more
-        scale = np.finfo(float).eps * x.size
-        assert abs(st[r, 2] - np.sum(x)) <= scale * np.sum(np.abs(x))
-        assert abs(st[r, 3] - np.sum(x * x)) <= scale * np.sum(x * x)
     np.testing.assert_array_equal(hits, np.bincount(pix, minlength=npix))
-    # a stream's statistics are the same bits in any group of streams, with or without the hits
-    alone = np.empty((1, 4))
-    add_streams_at_pixels(pix, streams[2:], np.zeros((1, npix)), None, stats=alone)
-    np.testing.assert_array_equal(alone[0], st[2])
-    # hits=None counts none; a NaN makes its stream's row NaN only
-    w = v.copy()
-    w[5000] = np.nan
-    two = np.empty((2, 4))
-    add_streams_at_pixels(pix, [v, w], np.zeros((2, npix)), None, stats=two)
-    np.testing.assert_array_equal(two[0], st[0])
-    assert np.all(np.isnan(two[1]))
-    with pytest.raises(ValueError, match=r"stats must have shape \(2, 4\), got \(3, 4\)"):
-        add_streams_at_pixels(pix, [v, w], np.zeros((2, npix)), None, stats=st)
+    # sums that do not start at zero: the run's first addition is to what the pixel already held
+    again = sums.copy()
+    add_streams_at_pixels(pix[:500], [x[:500] for x in streams], again, hits.copy())
+    for r, x in enumerate(streams):
+        want = sums[r].copy()
+        for p, v in zip(pix[:500], x[:500]):
+            want[p] += v
+        np.testing.assert_array_equal(again[r], want)
 
 
-def test_bin_streams_stats_and_hits_options(stream):
+def test_a_bad_pixel_inside_a_run_leaves_the_samples_before_it(stream):
     pix, v, npix = stream
-    st = np.empty((2, 4))
-    sums, hits = bin_streams(pix, [v, 2.0 * v], npix, weight=3, stats_out=st)
-    np.testing.assert_array_equal(sums[1], 3 * np.bincount(pix, weights=2.0 * v, minlength=npix))
-    np.testing.assert_array_equal(hits, 3 * np.bincount(pix, minlength=npix))
-    assert st[1, 1] == 2.0 * v.max() and st[1, 2] == pytest.approx(2.0 * v.sum(), rel=1e-12)  # not weighted
-    same, none = bin_streams(pix, [v, 2.0 * v], npix, weight=3, count_hits=False)
-    assert none is None
-    np.testing.assert_array_equal(same, sums)
-    with pytest.raises(ValueError, match="stats_out .* needs fold=None"):
-        bin_streams(np.tile(pix[:10], 4), [np.zeros(40)], npix, fold=(2, 2, 10), stats_out=np.empty((1, 4)))
-
-
-@pytest.mark.parametrize("n_streams, n_det, n_workers, groups", [
-    (3, 1, 2, [(0, 1), (1, 3)]),    # one detector on two threads: a stream and the hits, the other two streams
-    (3, 2, 2, [(0, 3)]),            # two detectors already keep two threads busy
-    (3, 1, 1, [(0, 3)]),
-    (3, 1, 8, [(0, 1), (1, 2), (2, 3)]),
-    (2, 3, 4, [(0, 1), (1, 2)]),
-    (0, 1, 2, [(0, 0)]),            # no stream: one group for the hits
-])
-def test_stream_groups(n_streams, n_det, n_workers, groups):
-    assert stream_groups(n_streams, n_det, n_workers) == groups
+    pix = np.repeat(pix[:3000], 4)  # runs of four
+    v = v[:pix.size]
+    bad = 4 * 500 + 2  # in the middle of a run
+    pix[bad] = npix
+    sums, hits = np.zeros((2, npix)), np.zeros(npix, dtype=np.int64)
+    with pytest.raises(ValueError, match=f"pixel index {npix} at sample {bad} is outside"):
+        add_streams_at_pixels(pix, [v, 2.0 * v], sums, hits)
+    np.testing.assert_array_equal(sums[1], np.bincount(pix[:bad], weights=2.0 * v[:bad], minlength=npix))
+    np.testing.assert_array_equal(hits, np.bincount(pix[:bad], minlength=npix))

@@ -97,8 +97,7 @@ def bin_streams(
     pixels: NDArray[np.int64], streams: Sequence[NDArray[np.float64]], npix: int, *,
     weight: int = 1, fold: tuple[int, int, int] | None = None, repeat: int = 1,
     workers: Executor | None = None, out: NDArray[np.float64] | None = None,
-    stats_out: NDArray[np.float64] | None = None, count_hits: bool = True,
-) -> tuple[NDArray[np.float64], NDArray[np.int64] | None]:
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Per-pixel sums of several streams sampled at the same pixels, and the hits.
 
     The one binner of the package: the paper run, the mission and the
@@ -132,24 +131,14 @@ def bin_streams(
         The arithmetic does not depend on the threads.
     out : ndarray of float64, shape (len(streams), npix), optional
         Where the sums are written.
-    stats_out : ndarray of float64, shape (len(streams), 4), optional
-        Without ``fold``: each stream's (min, max, sum, sum of squares) of its
-        values (K, K, K, K², not weighted), from the same pass as the sums
-        (:func:`~gsc_harmonic.maps.pixel_sums.add_streams_at_pixels`), so each
-        stream is read once.
-    count_hits : bool, optional
-        False: no hits are counted, and None is returned for them (a caller
-        that bins a detector's streams in groups counts them in one group).
 
     Returns
     -------
     sums : ndarray of float64, shape (len(streams), npix)
         Sum of ``weight`` x value per pixel, K.
-    hits : ndarray of int64, shape (npix,), or None
-        Number of samples per pixel, times ``weight`` (None with ``count_hits=False``).
+    hits : ndarray of int64, shape (npix,)
+        Number of samples per pixel, times ``weight``.
     """
-    if stats_out is not None and fold is not None:
-        raise ValueError("bin_streams: stats_out is the statistics of the streams as binned, so needs fold=None")
     bins = np.asarray(pixels if fold is None else pixels.reshape(fold)[:, 0, :].ravel())
     sums = np.empty((len(streams), npix)) if out is None else out
 
@@ -160,12 +149,10 @@ def bin_streams(
         folded = [spin_sum(v, fold) for v in streams]
     # numpy.bincount's sums, bit for bit, in one compiled pass over the samples (maps.pixel_sums)
     sums[...] = 0.0
-    h = np.zeros(npix, dtype=np.int64) if count_hits else None
-    add_streams_at_pixels(bins, folded, sums, h, stats=stats_out)
+    h = np.zeros(npix, dtype=np.int64)
+    add_streams_at_pixels(bins, folded, sums, h)
     if weight != 1:
         sums *= weight
-    if h is None:
-        return sums, None
     spins = fold[1] if fold is not None else int(repeat)
     h = h * spins if spins != 1 else h
     hits = weight * h if weight != 1 else h

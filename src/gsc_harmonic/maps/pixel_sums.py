@@ -12,37 +12,37 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["STATS_BLOCK", "add_streams_at_pixels", "fold_with_stats", "stats_update", "value_stats"]
-
-
-#: samples per block of :func:`add_streams_at_pixels`' pass with statistics: each stream's block is read for its
-#: statistics and, still in the first level of cache, summed (256: 6.7 against 7.3-7.9 ns per sample for 512-2048,
-#: three streams on two threads, nside 128)
-STATS_BLOCK = 256
+__all__ = ["add_streams_at_pixels", "fold_with_stats", "stats_update", "value_stats"]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _add_streams(bins, streams, sums, hits, count, st, with_stats) -> int:
-    npix = sums.shape[1]
+def _add_streams(bins, streams, sums, hits) -> int:
+    npix = hits.shape[0]
     n = bins.shape[0]
-    if with_stats:
-        for r in range(len(streams)):
-            st[r, 0], st[r, 1], st[r, 2], st[r, 3] = np.inf, -np.inf, 0.0, 0.0
-    for b0 in range(0, n, STATS_BLOCK):
-        b1 = min(b0 + STATS_BLOCK, n)
-        if with_stats:
-            for r in range(len(streams)):
-                g = streams[r]  # one tuple look-up per block: indexed per sample, the statistics do not vectorise
-                row = st[r]
-                stats_update(b1 - b0, g[b0:b1], row)
-        for i in range(b0, b1):
-            p = bins[i]
-            if p < 0 or p >= npix:
+    ns = len(streams)
+    acc = np.empty(ns)  # the open run's sums: sums[:, p] plus the run's values so far, in sample order
+    h = 0
+    p = -1  # the open run's pixel (-1: none yet)
+    for i in range(n):  # one flat loop: blocked, the run's sums no longer stay in registers (2.1 -> 3.9 ns)
+        q = bins[i]
+        if q != p or q < 0:
+            if p >= 0:  # close the run: its sums and hits back to the maps
+                for r in range(ns):
+                    sums[r, p] = acc[r]
+                hits[p] = h
+            if q < 0 or q >= npix:
                 return i
-            if count:
-                hits[p] += 1
-            for r in range(len(streams)):
-                sums[r, p] += streams[r][i]
+            p = q
+            for r in range(ns):
+                acc[r] = sums[r, p]
+            h = hits[p]
+        h += 1
+        for r in range(ns):
+            acc[r] += streams[r][i]
+    if p >= 0:
+        for r in range(ns):
+            sums[r, p] = acc[r]
+        hits[p] = h
     return -1
 
 
@@ -52,42 +52,29 @@ def _refuse(bins: NDArray, bad: int, npix: int) -> None:
 
 
 def add_streams_at_pixels(bins: NDArray[np.integer], streams, sums: NDArray[np.float64],
-                          hits: NDArray[np.int64] | None, stats: NDArray[np.float64] | None = None) -> None:
+                          hits: NDArray[np.int64]) -> None:
     """sums[r, bins[i]] += streams[r][i] for every stream r and sample i, and hits[bins[i]] += 1, in one pass.
 
     Row r is ``numpy.bincount(bins, streams[r])``, bit for bit (the same additions in the same order,
-    from zero), when ``sums`` and ``hits`` start at zero.  One pass, not one per stream: where
-    neighbouring samples share a pixel each addition waits for the previous one's store (~2 ns per
-    sample and stream here), and one pass overlaps the streams' chains (3.1 ns per sample for three
-    streams and the hits, against 7.0 for separate passes on two threads; 2.8e6 samples, nside 32).
+    from zero), when ``sums`` and ``hits`` start at zero.  One pass, not one per stream, and each run
+    of samples in one pixel is summed in registers: the run's first addition is to the pixel's sum
+    so far, and the run's total is stored when the pixel changes, so the additions (and their bits)
+    are bincount's, but none waits for the previous one's store (a scan's neighbouring samples share
+    a pixel; ``validate/benchmark_pixel_sums.py`` times it against a read-modify-write per sample).
     ``streams``: a sequence of (n,) arrays, summed in float64 (made contiguous, and cast to float64
-    unless they share a dtype, only where they are not already).  ``hits``: None counts none.
+    unless they share a dtype, only where they are not already).
 
-    ``stats`` (len(streams), 4), optional, gets each stream's (min, max, sum, sum of squares) from the
-    same pass: per block of :data:`STATS_BLOCK` samples :func:`stats_update` (its four partial sums),
-    added to the running sums block after block, so a fixed order and fixed bits whatever the caller's
-    threads (though not :func:`value_stats`' over the whole stream); a NaN in a stream makes its row
-    NaN.  Each stream is then read from memory once, for its sums and its statistics.
-
-    Raises ValueError, naming the sample, for a bin outside [0, sums.shape[1]) (the sums then hold the
-    samples before it).
+    Raises ValueError, naming the sample, for a bin outside [0, len(hits)) (the sums and hits then
+    hold the samples before it).
     """
     streams = [np.asarray(v) for v in streams]
     dtypes = {v.dtype for v in streams}
     dtype = dtypes.pop() if len(dtypes) == 1 else np.float64
     # one array type for all (dtype and layout): the kernel indexes them as one tuple; no copy when they are
     streams = tuple(np.ascontiguousarray(v, dtype=dtype) for v in streams)
-    npix = sums.shape[1]
-    if stats is not None and stats.shape != (len(streams), 4):
-        raise ValueError(f"add_streams_at_pixels: stats must have shape {(len(streams), 4)}, got {stats.shape}")
-    st = np.empty((0, 4)) if stats is None or not streams else stats
     if not streams:  # the hits alone: one stream of zeros, summed into a scratch row
-        streams, sums = (np.zeros(np.shape(bins)[0]),), np.zeros((1, npix))
-    count = hits is not None
-    h = hits if count else np.empty(0, dtype=np.int64)
-    _refuse(bins, _add_streams(bins, streams, sums, h, count, st, st.shape[0] > 0), npix)
-    if st.shape[0]:
-        st[st[:, 2] != st[:, 2], :2] = np.nan  # a NaN (or +inf and -inf): min and max, which skip NaN, say so too
+        streams, sums = (np.zeros(np.shape(bins)[0]),), np.zeros((1, hits.shape[0]))
+    _refuse(bins, _add_streams(bins, streams, sums, hits), hits.shape[0])
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")

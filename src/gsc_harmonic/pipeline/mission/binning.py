@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from concurrent.futures import Executor
 from dataclasses import dataclass
-from typing import NamedTuple, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,7 +27,7 @@ from ...maps.pol_binning import POL_RCOND_THRESHOLD, bin_pol_streams
 from ..polarization import PolMaps
 from .chunking import ChunkPlan
 
-__all__ = ["MissionState", "Increment", "bin_chunk", "stream_groups", "stream_stats"]
+__all__ = ["MissionState", "Increment", "bin_chunk", "stream_stats"]
 
 
 class Increment(NamedTuple):
@@ -64,30 +64,13 @@ def stream_stats(g: NDArray, fold: tuple[int, int, int] | None, weight: int = 1
     return folded, (float(lo), float(hi), weight * float(total), weight * float(squares))
 
 
-def stream_groups(n_streams: int, n_det: int, n_workers: int) -> list[tuple[int, int]]:
-    """How one detector's streams are cut for binning on ``n_workers`` threads: contiguous (lo, hi) groups.
-
-    ceil(n_workers / n_det) groups (at most one per stream), as even as possible, so that n_det
-    detectors give every thread a group: one pass over the pixels per group, the hits counted in the
-    first.  Each stream's sums and statistics are made in one group, so the bits do not depend on it.
-    """
-    g = min(max(1, -(-int(n_workers) // max(1, int(n_det)))), max(1, int(n_streams)))
-    cuts = [n_streams * k // g for k in range(g + 1)]
-    return [(cuts[k], cuts[k + 1]) for k in range(g) if cuts[k + 1] > cuts[k]] or [(0, 0)]
-
-
-def _worker_count(workers: Executor | None) -> int:
-    """Threads of ``workers`` (a ThreadPoolExecutor's), 1 without."""
-    return 1 if workers is None else int(getattr(workers, "_max_workers", 1))
-
-
-def _run_tasks(workers: Executor | None, work, tasks: Sequence[tuple]) -> None:
-    """``work(*task)`` for every task, on ``workers`` when there are several (each task writes its own rows)."""
+def _run_tasks(workers: Executor | None, tasks: Sequence[tuple[Callable, tuple]]) -> None:
+    """``work(*args)`` for every (work, args), on ``workers`` when there are several (each writes its own rows)."""
     if workers is None or len(tasks) <= 1:
-        for t in tasks:
-            work(*t)
+        for work, args in tasks:
+            work(*args)
     else:
-        for fut in [workers.submit(work, *t) for t in tasks]:
+        for fut in [workers.submit(work, *args) for work, args in tasks]:
             fut.result()
 
 
@@ -100,8 +83,7 @@ def bin_chunk(plan: ChunkPlan, c: int, pix: NDArray[np.int64], sig: Sequence[dic
     streams of detector i, ``psi`` (radians, psi_pol included; needed when
     ``plan.polarized``) the angles alike.  Each stream is spin-folded once (when the
     time line repeats every spin), for its statistics and its binning; without a fold,
-    each detector's streams are binned in groups (:func:`stream_groups`), every stream's
-    statistics in the pass that sums it (``bin_streams``' ``stats_out``).  With ``workers``
+    each detector's sums are a task beside the streams' statistics.  With ``workers``
     the folds and the binning are parallel tasks; each task's arithmetic does not
     depend on the threads.
     """
@@ -118,30 +100,22 @@ def bin_chunk(plan: ChunkPlan, c: int, pix: NDArray[np.int64], sig: Sequence[dic
     for i in range(n_det):
         p = pix[i * m:(i + 1) * m]
         bins_of.append(p if fold is None else p.reshape(fold)[:, 0, :].ravel())
-    if fold is None:
-        folded = {(i, j): sig[i][regions[j]] for i in range(n_det) for j in range(n_reg)}
+    folded: dict[tuple[int, int], NDArray] = {}
 
-        def bin_group(i: int, lo: int, hi: int) -> None:  # the sums and statistics of streams lo ... hi - 1
-            _, h = bin_streams(bins_of[i], [folded[i, j] for j in range(lo, hi)], plan.npix, weight=weight,
-                               out=sums[i, lo:hi], stats_out=stats[i, lo:hi], count_hits=lo == 0)
-            if h is not None:
-                hits[i] = h
+    def fold_one(i: int, j: int) -> None:
+        folded[i, j], stats[i, j] = stream_stats(sig[i][regions[j]], fold, weight)
 
-        _run_tasks(workers, bin_group, [(i, lo, hi) for i in range(n_det)
-                                        for lo, hi in stream_groups(n_reg, n_det, _worker_count(workers))])
-        stats[..., 2:] *= weight  # stream_stats' weighting
-    else:
-        folded = {}
+    def bin_one(i: int) -> None:  # one compiled pass per detector (it releases the GIL)
+        streams = [sig[i][r] for r in regions] if fold is None else [folded[i, j] for j in range(n_reg)]
+        _, hits[i] = bin_streams(bins_of[i], streams, plan.npix, weight=weight, repeat=spins, out=sums[i])
 
-        def fold_one(i: int, j: int) -> None:
-            folded[i, j], stats[i, j] = stream_stats(sig[i][regions[j]], fold, weight)
-
-        def bin_one(i: int) -> None:
-            _, hits[i] = bin_streams(bins_of[i], [folded[i, j] for j in range(n_reg)], plan.npix, weight=weight,
-                                     repeat=spins, out=sums[i])
-
-        _run_tasks(workers, fold_one, [(i, j) for i in range(n_det) for j in range(n_reg)])
-        _run_tasks(workers, bin_one, [(i,) for i in range(n_det)])  # one compiled pass each (it releases the GIL)
+    stat_tasks = [(fold_one, (i, j)) for i in range(n_det) for j in range(n_reg)]
+    bin_tasks = [(bin_one, (i,)) for i in range(n_det)]
+    if fold is None:  # the sums need no fold: they run beside the statistics
+        _run_tasks(workers, bin_tasks + stat_tasks)
+    else:  # the folds first, then their sums
+        _run_tasks(workers, stat_tasks)
+        _run_tasks(workers, bin_tasks)
     binned = []
     if plan.polarized:
         for i in range(n_det):
