@@ -112,7 +112,9 @@ def test_time_line_pixels_are_healpys_of_its_angles(rate, motion, nside):
         assert int(pix[i]) in nudged, i
 
 
-@pytest.mark.parametrize("rate, motion", [(32.5123, "stepped"), (32.5, "continuous")])
+# 32.5 Hz has a half-phase table; 32.5123 Hz does not (each piece's own angle addition), on blocks within
+# one knot interval as on those that straddle a knot
+@pytest.mark.parametrize("rate, motion", [(32.5123, "stepped"), (32.5, "continuous"), (32.5123, "continuous")])
 def test_time_line_equals_exact_frames_deep_into_a_mission(rate, motion):
     """The compiled pointing against the beam frames computed from scratch, 3.5 years in."""
     scan = PlanckScan(sample_rate=rate, axis_motion=motion, mission_duration=4.0 * JULIAN_YEAR_S)

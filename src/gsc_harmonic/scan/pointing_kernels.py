@@ -217,7 +217,10 @@ def knot_pointing(pieces, rot, tab_c, tab_s, start, step, knot0: int, knot_last:
     axis quaternions are A = start[a] + f step[a] (a = 0 ... 3: w, x, y, z) and B = start[4 + a] +
     f step[4 + a], at column j - ``knot0``; q = cos(omega/2) A + sin(omega/2) B with
     cos(omega/2) = c_j ch - s_j sh, sin(omega/2) = c_j sh + s_j ch (c_j, s_j = tab_c, tab_s at j0 + i,
-    :meth:`~gsc_harmonic.scan.phase_pieces.HalfPhase.kernel_piece`).  Otherwise as :func:`held_pointing`.
+    :meth:`~gsc_harmonic.scan.phase_pieces.HalfPhase.kernel_piece`).  A block of :data:`BLOCK` samples
+    within one knot interval takes that interval's columns once, as scalars: the same arithmetic, so the
+    same bits, and a loop that vectorises (gathered per sample, the columns kept it from vectorising;
+    docs/performance.md).  Otherwise as :func:`held_pointing`.
 
     Parameters
     ----------
@@ -238,7 +241,7 @@ def knot_pointing(pieces, rot, tab_c, tab_s, start, step, knot0: int, knot_last:
             n = min(BLOCK, n_piece - b0)
             first = max(min(int(math.floor(float(k0 + b0) * knots_per_sample)), knot_last), knot0)
             last = max(min(int(math.floor(float(k0 + b0 + n - 1) * knots_per_sample)), knot_last), knot0)
-            if first == last:  # one knot interval (most blocks): its tables' columns are scalars, and the loop vectorises
+            if first == last:  # one knot interval (most blocks): its columns as scalars, so the loop vectorises
                 col = first - knot0
                 sa0, sa1, sa2, sa3 = start[0, col], start[1, col], start[2, col], start[3, col]
                 sb0, sb1, sb2, sb3 = start[4, col], start[5, col], start[6, col], start[7, col]
