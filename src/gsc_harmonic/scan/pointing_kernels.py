@@ -256,7 +256,8 @@ def knot_pointing(pieces, rot, tab_c, tab_s, start, step, knot0: int, knot_last:
                     q[1, i] = (da1 * f + sa1) * c + (db1 * f + sb1) * s
                     q[2, i] = (da2 * f + sa2) * c + (db2 * f + sb2) * s
                     q[3, i] = (da3 * f + sa3) * c + (db3 * f + sb3) * s
-            else:
+            else:  # per-sample gathers.  One loop over the runs of a knot for both cases was 0.5-1.1 ns per sample
+                # slower (docs/performance.md), so the common case keeps its own loop
                 for i in range(n):
                     x = float(k0 + b0 + i) * knots_per_sample
                     j = max(min(int(math.floor(x)), knot_last), knot0)  # x may round below the caller's first knot
