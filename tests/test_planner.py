@@ -51,7 +51,7 @@ def test_cube_prediction_is_what_ducc0_allocates():
     assert predict_memory(lmax, kmax, eps, "float32", npoints, 0)[0] == np.prod(cube_shape(
         lmax, kmax, eps, "float32", npoints, 0)) * 4
     # measured in a fresh interpreter: a process that already freed memory may keep it for reuse
-    # (stream_mission's ducc0.misc.set_heap_trim_limit is process-wide), and the cube then fills
+    # (every HarmonicEngine's keep_freed_heap is process-wide), and the cube then fills
     # pages that were resident before it, growing nothing
     code = (
         "import ducc0, numpy as np\n"

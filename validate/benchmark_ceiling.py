@@ -46,15 +46,11 @@ import benchmark_mission as bm  # noqa: E402  (the ratio's configuration and pla
 
 def measure(days: float, repeats: int, sample_rate: float, axis_motion: str) -> dict:
     """Bare calls, the least a mission adds (copy in, read out) and both alone, ns per sample, per repeat."""
-    import ducc0
-
     from gsc_harmonic.config import apply_overrides
     from gsc_harmonic.convolve.harmonic import HarmonicEngine
-    from gsc_harmonic.pipeline.mission.stream import HEAP_TRIM_GIB
     from gsc_harmonic.pipeline.paper_run import build_regions, build_sky, harmonic_settings
     from gsc_harmonic.scan.from_config import scan_from_config
 
-    ducc0.misc.set_heap_trim_limit(HEAP_TRIM_GIB)  # as stream_mission does, for both workloads
     overrides = [f"scan.sample_rate_hz={float(sample_rate)!r}", f"scan.axis_motion={axis_motion!r}"]
     cfg = apply_overrides(bm._cfg(days, reuse=False, tod="none"), overrides)
     year = scan_from_config(replace(cfg.scan, mission_days=bm.YEAR_DAYS)).n_samples

@@ -18,6 +18,9 @@ Parts (``--only`` picks some):
   interpolation, and engine alone / bare (nearly the same work) shows how far two timings of
   one workload scatter on the machine.  With ``--ratio-short-days`` also the marginal ratio,
   the added samples' rate between a short and a long mission (what a run pays once left out).
+  Each part's minor page faults and system CPU time per sample are recorded too (``usage_median``):
+  the engine, built before any of them, keeps freed heap (``HarmonicEngine(heap_trim_gib)``), so
+  bare and mission run alike from the first repeat on.
 * ``year_off``: one detector (the paper's 30 GHz horn), ``--days`` of mission (default a
   year = 1.0257e9 samples), three regions at the planner's per-region lmax / kmax for 1e-3
   of each region's peak (``--settings configured``: the configuration's) and
@@ -212,12 +215,24 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
         return dict(scan=scan, bare=bare, mission=mission, engine_alone=engine_alone)
 
     def run(c: dict) -> dict:
-        b = c["bare"]()
-        alone = c["engine_alone"]()
-        m0, m1 = c["mission"]("none"), c["mission"]("float32")
+        n, usage = c["scan"].n_samples, {}
+
+        def timed(name: str, work):
+            """work(), and its minor page faults and system CPU ns per sample in usage[name]."""
+            r0 = resource.getrusage(resource.RUSAGE_SELF)
+            out = work()
+            r1 = resource.getrusage(resource.RUSAGE_SELF)
+            usage[name] = {"faults_per_sample": (r1.ru_minflt - r0.ru_minflt) / n,
+                           "sys_ns_per_sample": (r1.ru_stime - r0.ru_stime) / n * 1e9}
+            return out
+
+        b = timed("bare", c["bare"])
+        alone = timed("engine_alone", c["engine_alone"])
+        m0 = timed("maps_only", lambda: c["mission"]("none"))
+        m1 = timed("tod_float32", lambda: c["mission"]("float32"))
         return dict(bare_s=sum(b.values()), bare_per_region_s=b, engine_alone_s=alone, maps_only=m0, tod_float32=m1,
                     ratio_maps_only=sum(b.values()) / m0["total_s"], ratio_tod_float32=sum(b.values()) / m1["total_s"],
-                    ratio_maps_only_vs_engine_alone=alone / m0["total_s"])
+                    ratio_maps_only_vs_engine_alone=alone / m0["total_s"], usage=usage)
 
     long_case = case(days)
     scan = long_case["scan"]
@@ -264,6 +279,10 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
     out["tod_float32_samples_per_s_median"] = scan.n_samples / float(
         np.median([r["tod_float32"]["total_s"] for r in runs]))
     out["stage_ns_per_sample_last_maps_only"] = {k: v / scan.n_samples * 1e9 for k, v in runs[-1]["maps_only"].items()}
+    # the state of the allocator: page faults and system time of each part (the engine keeps freed heap,
+    # HarmonicEngine(heap_trim_gib), so from its construction on none of them should fault much)
+    out["usage_median"] = {part: {k: float(np.median([r["usage"][part][k] for r in runs])) for k in vals}
+                           for part, vals in runs[0]["usage"].items()}
     t0 = time.perf_counter()
     scan.pointing(0, scan.n_samples, scan.detectors[0], nthreads=0)
     out["pointing_only_samples_per_s"] = scan.n_samples / (time.perf_counter() - t0)
@@ -383,6 +402,9 @@ def main() -> None:
                   f"{r['ratio_maps_only_fastest']:.2f} maps only, {r['ratio_tod_float32_fastest']:.2f} with TOD; "
                   f"pointing alone "
                   f"{r['pointing_only_samples_per_s'] / 1e6:.1f} M/s", flush=True)
+            print("[ratio, allocator] minor faults, system ns per sample (medians): " + "; ".join(
+                f"{part} {u['faults_per_sample']:.4f}, {u['sys_ns_per_sample']:.1f}"
+                for part, u in r["usage_median"].items()), flush=True)
             if r["short_days"]:
                 print(f"[ratio, marginal {r['short_days']:g} -> {r['days']:g} days] maps only "
                       f"{r['marginal_ratio_maps_only_median']:.3f} (median of paired) / "

@@ -48,6 +48,7 @@ def scan_like_pixels(rng: np.random.Generator, n: int, nside: int) -> np.ndarray
 
 
 def main() -> None:
+    from gsc_harmonic.convolve.harmonic import keep_freed_heap
     from gsc_harmonic.io.atomic import write_json
     from gsc_harmonic.maps.pol_binning import bin_pol_streams
 
@@ -58,9 +59,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("validate-out/benchmark_pol_binning"))
     args = ap.parse_args()
 
-    import ducc0
-
-    ducc0.misc.set_heap_trim_limit(1.0)  # as stream_mission does
+    keep_freed_heap()  # as every HarmonicEngine does
     rng = np.random.default_rng(2026)
     n = args.samples
     psi = rng.uniform(-np.pi, np.pi, n)

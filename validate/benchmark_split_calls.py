@@ -94,11 +94,9 @@ def measure(days: float, repeats: int) -> dict:
 
     from gsc_harmonic.config import MissionConfig
     from gsc_harmonic.pipeline.mission import stream_mission
-    from gsc_harmonic.pipeline.mission.stream import HEAP_TRIM_GIB
     from gsc_harmonic.pipeline.paper_run import build_regions, build_sky, harmonic_settings
     from gsc_harmonic.scan.from_config import scan_from_config
 
-    ducc0.misc.set_heap_trim_limit(HEAP_TRIM_GIB)  # as stream_mission does
     cfg = bm._cfg(days, reuse=False, tod="none")
     year = scan_from_config(replace(cfg.scan, mission_days=bm.YEAR_DAYS)).n_samples
     sky, regions, settings = build_sky(cfg.sky), build_regions(cfg.beam), harmonic_settings(cfg)

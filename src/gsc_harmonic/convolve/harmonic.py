@@ -58,7 +58,30 @@ from ..sky.base import Sky
 
 log = logging.getLogger(__name__)
 
-__all__ = ["HarmonicEngine", "HarmonicSettings", "interpolator_memory_bytes"]
+__all__ = ["HEAP_TRIM_GIB", "HarmonicEngine", "HarmonicSettings", "interpolator_memory_bytes", "keep_freed_heap"]
+
+#: freed heap memory (GiB) that a process with an engine keeps for reuse instead of returning it to the
+#: system at every ``free`` (``ducc0.misc.set_heap_trim_limit``).  Each ``interpol`` call allocates its
+#: output and index arrays (~12 bytes per sample) and frees them on return; with the C library's default
+#: the heap can be trimmed and grown again call after call, so that every call pays its page faults anew,
+#: in system time.  Measured (``validate/benchmark_heap_trim.py --settings configured``, docs/mission.md):
+#: the planck preset's three regions at its configured lmax / kmax, in the mission's calls of 2.8e6
+#: samples, faulted 8e-3 pages and spent ~90 ns of system time per sample without the limit, none with
+#: it (1.7x the time).  It bounds what the process keeps of freed memory, not what it uses.
+HEAP_TRIM_GIB = 1.0
+
+
+def keep_freed_heap(gbytes: float = HEAP_TRIM_GIB) -> bool:
+    """Let this process keep up to ``gbytes`` GiB of freed heap for reuse (process-wide, from here on).
+
+    ``ducc0.misc.set_heap_trim_limit``; it changes only when the C library returns freed memory to
+    the system, never a result.  Returns False (and logs it) where the platform's allocator has no
+    such limit (it is then left as it is).
+    """
+    done = bool(ducc0.misc.set_heap_trim_limit(float(gbytes)))
+    if not done:
+        log.debug("keep_freed_heap: this platform's allocator has no heap trim limit; left as it is")
+    return done
 
 
 @dataclass(frozen=True)
@@ -167,6 +190,11 @@ class HarmonicEngine:
         Performance).
     npoints : int, optional
         Expected total number of samples (a performance hint for ducc0).
+    heap_trim_gib : float or None
+        Freed heap (GiB) the process keeps for reuse from the engine's construction on
+        (:func:`keep_freed_heap`, process-wide; default :data:`HEAP_TRIM_GIB`), so that
+        repeated ``interpol`` calls do not fault their arrays' pages in anew; None leaves
+        the allocator as it is.
     beam_alm : mapping of str to numpy.ndarray, optional
         Precomputed b_lk per region name, exactly what
         :func:`gsc_harmonic.beams.expand.region_beam_alm` returns for that region at its
@@ -184,7 +212,12 @@ class HarmonicEngine:
     def __init__(self, sky: Sky, regions: Sequence[Region],
                  settings: HarmonicSettings | Sequence[HarmonicSettings] | Mapping[str, HarmonicSettings],
                  *, norm: float | None = None, chunk: int = 4_000_000, npoints: int | None = None,
+                 heap_trim_gib: float | None = HEAP_TRIM_GIB,
                  beam_alm: Mapping[str, NDArray[np.complexfloating]] | None = None):
+        if heap_trim_gib is not None:
+            if not (np.isfinite(heap_trim_gib) and heap_trim_gib >= 0):
+                raise ValueError(f"HarmonicEngine: heap_trim_gib = {heap_trim_gib!r} must be finite and >= 0, or None")
+            keep_freed_heap(float(heap_trim_gib))
         self.sky = sky
         self.regions = list(regions)
         if isinstance(settings, HarmonicSettings):

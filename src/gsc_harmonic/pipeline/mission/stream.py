@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Generator, Iterator, Mapping
 
-import ducc0
 import h5py
 import numpy as np
 from numpy.typing import NDArray
@@ -51,15 +50,6 @@ __all__ = ["MissionResult", "stream_mission", "TIMING_KEYS"]
 
 #: seconds per stage, summed over the chunks (``MissionResult.timings``)
 TIMING_KEYS = ("pointing_s", "interpol_s", "maps_s", "write_s", "commit_s", "wait_s")
-
-#: freed heap memory (GiB) the process keeps for reuse instead of returning it to the system at every
-#: ``free`` (``ducc0.misc.set_heap_trim_limit``).  The pointing stage works in pieces of 2**14 samples
-#: whose ~15 temporaries (128 KiB each) are freed piece after piece; with the C library's default the
-#: heap is trimmed and grown again each time, and every piece pays its page faults anew
-#: (``validate/benchmark_mission.py --only ratio`` at 32.5123 Hz, 2 days, 5 repeats, the limit set for
-#: the whole process: its system time 12.5 s -> 3.3 s, the pointing alone 15.4 -> 37.3 M samples/s;
-#: docs/mission.md, Performance).  It bounds what the process keeps of freed memory, not what it uses.
-HEAP_TRIM_GIB = 1.0
 
 
 @dataclass
@@ -144,8 +134,6 @@ def stream_mission(scan: PlanckScan, engine: HarmonicEngine, path: str | os.Path
     t_start = time.perf_counter()
     path = Path(path)
     nthreads = int(nthreads) if nthreads else (os.cpu_count() or 1)
-    if not ducc0.misc.set_heap_trim_limit(HEAP_TRIM_GIB):  # process-wide, from here on
-        log.debug("stream_mission: this platform's allocator has no heap trim limit; left as it is")
     if polarized is None:
         polarized = is_polarized(bool(getattr(engine.sky, "polarized", False)), [d.psi_pol for d in scan.detectors])
     plan = ChunkPlan.from_scan(scan, options, nside, polarized=polarized, lmax=max(s.lmax for s in engine.settings))
