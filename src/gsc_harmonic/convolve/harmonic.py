@@ -191,10 +191,11 @@ class HarmonicEngine:
     npoints : int, optional
         Expected total number of samples (a performance hint for ducc0).
     heap_trim_gib : float or None
-        Freed heap (GiB) the process keeps for reuse from the engine's construction on
+        Freed heap (GiB) the process keeps for reuse once the engine is built
         (:func:`keep_freed_heap`, process-wide; default :data:`HEAP_TRIM_GIB`), so that
         repeated ``interpol`` calls do not fault their arrays' pages in anew; None leaves
-        the allocator as it is.
+        the allocator as it is.  Set after the set-up, so that the set-up's own peak
+        memory is not raised by what it freed.
     beam_alm : mapping of str to numpy.ndarray, optional
         Precomputed b_lk per region name, exactly what
         :func:`gsc_harmonic.beams.expand.region_beam_alm` returns for that region at its
@@ -214,10 +215,8 @@ class HarmonicEngine:
                  *, norm: float | None = None, chunk: int = 4_000_000, npoints: int | None = None,
                  heap_trim_gib: float | None = HEAP_TRIM_GIB,
                  beam_alm: Mapping[str, NDArray[np.complexfloating]] | None = None):
-        if heap_trim_gib is not None:
-            if not (np.isfinite(heap_trim_gib) and heap_trim_gib >= 0):
-                raise ValueError(f"HarmonicEngine: heap_trim_gib = {heap_trim_gib!r} must be finite and >= 0, or None")
-            keep_freed_heap(float(heap_trim_gib))
+        if heap_trim_gib is not None and not (np.isfinite(heap_trim_gib) and heap_trim_gib >= 0):
+            raise ValueError(f"HarmonicEngine: heap_trim_gib = {heap_trim_gib!r} must be finite and >= 0, or None")
         self.sky = sky
         self.regions = list(regions)
         if isinstance(settings, HarmonicSettings):
@@ -271,6 +270,8 @@ class HarmonicEngine:
         self.norm = float(norm)
         for region, st in zip(self.regions, self.settings):
             self._build(region, st, beams.pop(region.name))
+        if heap_trim_gib is not None:  # once built: what the set-up freed was returned, its peak is as it was
+            keep_freed_heap(float(heap_trim_gib))
 
     def _build(self, region: Region, st: HarmonicSettings, blm: NDArray[np.complex128]) -> None:
         t1 = time.perf_counter()
