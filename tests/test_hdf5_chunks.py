@@ -1,4 +1,5 @@
 """Threaded compression of HDF5 chunks: what HDF5's own filters read back must be what was written."""
+import zlib
 from concurrent.futures import ThreadPoolExecutor
 
 import h5py
@@ -147,3 +148,39 @@ def test_unaligned_writes_keep_every_sample(tmp_path):
         back = ds[()]
     np.testing.assert_array_equal(back[150:733], data[150:733])
     assert np.all(np.isnan(back[:150])) and np.all(np.isnan(back[733:]))
+
+
+@pytest.mark.parametrize("shuffle", [True, False])
+@pytest.mark.parametrize("isal_level", [0, 1, 2, 3])
+def test_isal_chunks_hold_the_bytes_hdf5_compresses(tmp_path, pool, shuffle, isal_level):
+    # the module's claim for isal_level: ISA-L's zlib streams of the very bytes HDF5's pipeline deflates,
+    # read back through the dataset's own filter; the stored streams are ISA-L's, not zlib's
+    from isal import isal_zlib
+
+    data = np.cumsum(np.random.default_rng(5).normal(size=1000)).astype(np.float32)
+    filters = dict(compression="gzip", compression_opts=1, shuffle=shuffle)
+    with h5py.File(tmp_path / "a.h5", "w") as f:
+        ours = f.create_dataset("ours", shape=(1000,), dtype=np.float32, chunks=(200,), **filters)
+        hdf5 = f.create_dataset("hdf5", shape=(1000,), dtype=np.float32, chunks=(200,), **filters)
+        write_1d(ours, 50, data[50:950], pool, isal_level=isal_level)  # chunks 200 ... 800 whole, two partial
+        hdf5[50:950] = data[50:950]
+        np.testing.assert_array_equal(ours[50:950], data[50:950])
+        for s in (200, 400, 600):
+            mask, stored = ours.id.read_direct_chunk((s,))
+            _, theirs = hdf5.id.read_direct_chunk((s,))
+            assert mask == 0 and zlib.decompress(stored) == zlib.decompress(theirs), s
+            raw = data[s:s + 200]
+            raw = np.ascontiguousarray(raw.view(np.uint8).reshape(-1, 4).T).tobytes() if shuffle else raw.tobytes()
+            assert stored == isal_zlib.compress(raw, isal_level) and stored != zlib.compress(raw, 1), s
+        # the partial chunks at the ends are HDF5's own
+        assert ours.id.read_direct_chunk((0,)) == hdf5.id.read_direct_chunk((0,))
+        assert ours.id.read_direct_chunk((800,)) == hdf5.id.read_direct_chunk((800,))
+
+
+@pytest.mark.parametrize("bad", [-1, 4, 9])
+def test_isal_level_out_of_range_is_refused(tmp_path, pool, bad):
+    with h5py.File(tmp_path / "a.h5", "w") as f:
+        ds = f.create_dataset("x", shape=(100,), dtype=np.float32, chunks=(50,), compression="gzip")
+        with pytest.raises(ValueError, match="isal_level"):
+            write_1d(ds, 0, np.ones(100), pool, isal_level=bad)
+        assert np.all(ds[()] == 0.0)  # refused before anything was written (0 is the fill value)

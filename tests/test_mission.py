@@ -798,3 +798,32 @@ def test_default_identity_and_caller_attributes(engine, tmp_path):
     with h5py.File(tmp_path / "m.h5", "w") as f:
         create_mission_file(f, _plan(), SCAN, engine, opts, identity="x", attrs={"config": "a = 1\n"})
         assert f.attrs["config"] == "a = 1\n" and f.attrs["identity"] == "x"
+
+
+# ------------------------------------------------------------------ the time line's deflate: ISA-L at the plan's level
+@pytest.mark.parametrize("motion, level", [("stepped", 0), ("continuous", 1)])
+def test_time_line_chunks_are_isal_streams_at_the_plans_level(engine, tmp_path, motion, level):
+    # pipeline/mission/writer.py: a time line that repeats every spin (stepped axis, 60 samples per spin)
+    # is deflated by ISA-L at level 0, one that never repeats (the continuous axis) at level 1; every
+    # whole HDF5 chunk (one 600-sample period) is ISA-L's stream of exactly the shuffled bytes HDF5's
+    # own filters would compress, so any reader gets the values back
+    from isal import isal_zlib
+
+    from gsc_harmonic.pipeline.mission.writer import tod_isal_level
+
+    scan = PlanckScan(sample_rate=1.0, spin_period=60.0, pointing_period=600.0, mission_duration=5 * 600.0,
+                      axis_motion=motion)
+    _stream(engine, tmp_path / "m.h5", scan=scan, options=dict(ring_set_reuse=False, tod_precision="float32"))
+    plan = _plan(ring_set_reuse=False, scan=scan)
+    assert tod_isal_level(plan) == level
+    ref, _ = _brute_force(engine, scan)
+    with h5py.File(tmp_path / "m.h5", "r") as f:
+        ds = f["signal/lfi30_a/far"]
+        assert ds.compression == "gzip" and ds.shuffle and ds.chunks == (600,)
+        values = ds[()]
+        np.testing.assert_allclose(values, ref["lfi30_a"]["far"].astype(np.float32), rtol=1e-6, atol=0)
+        for s in range(0, scan.n_samples, 600):
+            raw = np.ascontiguousarray(values[s:s + 600].view(np.uint8).reshape(-1, 4).T).tobytes()
+            _, stored = ds.id.read_direct_chunk((s,))
+            assert stored == isal_zlib.compress(raw, level), s
+            assert stored != isal_zlib.compress(raw, 1 - level), s  # the level is what tells them apart

@@ -482,8 +482,9 @@ class MissionConfig:
         for a ring set), ``"gzip"`` (level 1, with shuffle), ``"lzf"`` (with
         shuffle; h5py's filter, fast but not in every HDF5 reader) or
         ``"none"``.  A time line repeats every spin, which gzip's 32 kB window
-        finds (~40x smaller); a ring set is already that compact, so gzip
-        would only add time.  Default ``"auto"``.
+        finds (~30x smaller); a ring set is already that compact, so gzip
+        would only add time.  The mission deflates whole chunks with ISA-L
+        (docs/file_formats.md), which HDF5's gzip filter reads.  Default ``"auto"``.
     """
 
     _section: ClassVar[str] = "mission"

@@ -18,6 +18,13 @@ The pipelines handled are exactly: no filter; the HDF5 deflate filter
 by the shuffle filter (``H5Z_FILTER_SHUFFLE``: byte j of every element,
 j = 0 ... itemsize - 1, in turn).  Every value is cast to the dataset's dtype by numpy
 (IEEE round to nearest) whichever path it takes.
+
+With ``isal_level`` the deflate streams of whole chunks come from ISA-L (``isal.isal_zlib``,
+levels 0 ... 3) instead of zlib: zlib-format streams of the same shuffled bytes, which the
+dataset's own deflate filter decodes like any other, so every reader gets the same values; only
+the stored bytes (and their size) differ from HDF5's.  On the mission's own time lines, the
+levels the mission uses (0 where they repeat, 1 where they never do) deflated 7-11x faster than
+zlib's level 1 (``validate/benchmark_tod_compression.py``, docs/performance.md).
 """
 from __future__ import annotations
 
@@ -25,9 +32,10 @@ import zlib
 from concurrent.futures import Executor
 
 import numpy as np
+from isal import isal_zlib
 from numpy.typing import NDArray
 
-__all__ = ["write_1d", "chunk_pipeline"]
+__all__ = ["ISAL_LEVELS", "write_1d", "chunk_pipeline"]
 
 _H5Z_FILTER_DEFLATE = 1
 _H5Z_FILTER_SHUFFLE = 2
@@ -55,10 +63,16 @@ def chunk_pipeline(ds) -> tuple[bool, int | None] | None:
     return shuffle, level
 
 
-def _encode(block: NDArray, dtype: np.dtype, shuffle: bool, level: int | None, out: NDArray | None = None):
+#: ISA-L's compression levels (``isal.isal_zlib``)
+ISAL_LEVELS = (0, 1, 2, 3)
+
+
+def _encode(block: NDArray, dtype: np.dtype, shuffle: bool, level: int | None, out: NDArray | None = None,
+            isal_level: int | None = None):
     """The stored bytes of one whole chunk: ``block`` cast to ``dtype``, [shuffled,] [deflated].
 
     Without deflate, into ``out`` (a reused buffer of the chunk's dtype and length) when given.
+    Deflate is zlib's at ``level``, or ISA-L's at ``isal_level`` when that is given.
     """
     if level is None and out is not None:
         np.copyto(out, block, casting="unsafe")
@@ -68,7 +82,7 @@ def _encode(block: NDArray, dtype: np.dtype, shuffle: bool, level: int | None, o
         return raw
     if shuffle and raw.itemsize > 1:
         raw = np.ascontiguousarray(raw.view(np.uint8).reshape(-1, raw.itemsize).T)
-    return zlib.compress(raw, level)
+    return zlib.compress(raw, level) if isal_level is None else isal_zlib.compress(raw, isal_level)
 
 
 def _assign(ds, k0: int, data: NDArray) -> None:
@@ -84,7 +98,7 @@ def _assign(ds, k0: int, data: NDArray) -> None:
     ds[k0:k0 + data.shape[0]] = data
 
 
-def write_1d(ds, k0: int, data: NDArray, pool: Executor | None = None) -> None:
+def write_1d(ds, k0: int, data: NDArray, pool: Executor | None = None, isal_level: int | None = None) -> None:
     """``ds[k0:k0 + len(data)] = data``, storing the whole chunks it covers directly (compressed on ``pool``).
 
     Parameters
@@ -101,7 +115,12 @@ def write_1d(ds, k0: int, data: NDArray, pool: Executor | None = None) -> None:
         :func:`_assign`).
     pool : Executor, optional
         Threads for the compression; ``None``: a compressed dataset is written the ordinary way.
+    isal_level : int, optional
+        Deflate the whole chunks with ISA-L at this level (0 ... 3, module docstring) instead of
+        zlib at the dataset's level; the partial chunks at the ends stay HDF5's own.
     """
+    if isal_level is not None and isal_level not in ISAL_LEVELS:
+        raise ValueError(f"write_1d: isal_level = {isal_level!r} must be one of {ISAL_LEVELS} or None")
     data = np.asarray(data)
     k0, k1 = int(k0), int(k0) + data.shape[0]
     pipe = chunk_pipeline(ds)
@@ -127,6 +146,7 @@ def write_1d(ds, k0: int, data: NDArray, pool: Executor | None = None) -> None:
         buf = np.empty(size, dtype=ds.dtype)
         payloads = (_encode(data[s - k0:s - k0 + size], ds.dtype, shuffle, level, buf) for s in starts)
     else:
-        payloads = pool.map(lambda s: _encode(data[s - k0:s - k0 + size], ds.dtype, shuffle, level), starts)
+        payloads = pool.map(lambda s: _encode(data[s - k0:s - k0 + size], ds.dtype, shuffle, level, None, isal_level),
+                            starts)
     for s, payload in zip(starts, payloads):
         ds.id.write_direct_chunk((s,), payload, filter_mask=0)
