@@ -32,8 +32,8 @@ Parts (``--only`` picks some):
   Target <= 1 min.
 * ``threads``: samples/s of the reuse-off path with 1 and 2 threads (``--thread-days``).
 * ``length``: samples/s and peak RSS against mission length (``--lengths`` days).
-* ``tod_sizes`` (not in the default set): stored bytes of each region's float32 TOD, gzip (level 1, with
-  shuffle) against none, for the ratio's four cases (32.5, 32.51, 32.5123 Hz stepped, 32.5 Hz continuous),
+* ``tod_sizes`` (not in the default set): stored bytes of each region's float32 TOD, gzip (with shuffle;
+  the writer's ISA-L streams) against none, for the ratio's four cases (32.5, 32.51, 32.5123 Hz stepped, 32.5 Hz continuous),
   ``--sizes-days`` of one detector: how much the time line's repetition lets gzip save.
 
 Outputs go under ``--tmp`` (default a fresh directory in /tmp) and are deleted afterwards
@@ -290,7 +290,10 @@ def ratio(days: float, tmp: Path, repeats: int = 3, sample_rate: float = 32.5,
 
 
 def tod_sizes(days: float, tmp: Path) -> dict:
-    """Raw over gzip-compressed bytes of each region's float32 TOD, per case (the ratio's configuration)."""
+    """Raw over gzip-filtered bytes of each region's float32 TOD, per case (the ratio's configuration).
+
+    The stored streams are the mission writer's (ISA-L at ``writer.tod_isal_level``, docs/file_formats.md).
+    """
     import h5py
 
     from gsc_harmonic.config import MissionConfig, apply_overrides
