@@ -43,10 +43,11 @@ def _faults_per_sample(arg: str) -> float:
 
 @pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="the heap trim limit is glibc's (M_TRIM_THRESHOLD)")
 def test_repeated_calls_fault_no_pages_in_with_the_engines_limit():
-    # Measured (2026-12-17, this VM): the default keeps ~0 minor faults per sample on calls after the
-    # first; a limit of 0 GiB returns the freed heap at every free, and each call faults ~2.4e-3 pages per
+    # Measured (2026-12-17, this VM): the default gave 0 minor faults per sample on the calls after the
+    # first; a limit of 0 GiB returns the freed heap at every free, and each call faulted 2.4e-3 pages per
     # sample back in (its output and index arrays, ~12 bytes per sample, in 4 KiB pages: ~3e-3).
-    # Thresholds 10x below and 2.4x below those: the count is the allocator's, not the machine's load.
+    # Thresholds: under 1e-4 (a twenty-fourth of that) and over 1e-3 (2.4x below it); the counts are
+    # the allocator's, not the machine's load.
     kept = _faults_per_sample("default")
     returned = _faults_per_sample("0")
     assert kept < 1e-4, kept
