@@ -124,15 +124,17 @@ def test_other_kinds_keep_hdf5s_conversion(tmp_path, pool):
         assert ours[0] != np.int64(2 ** 40).astype(np.int32)  # HDF5 did not wrap
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64, np.int64, np.int16])
 @pytest.mark.parametrize("shuffle, level", [(True, 1), (False, 1), (True, 9)])
-def test_direct_chunks_are_the_bytes_hdf5_writes(tmp_path, shuffle, level):
+def test_direct_chunks_are_the_bytes_hdf5_writes(tmp_path, shuffle, level, dtype):
     # the module's claim: "the file is the one HDF5 would have written": a whole chunk stored directly holds
-    # the same bytes as the chunk HDF5's own filter pipeline stores (zlib at the dataset's level, same zlib)
-    data = np.cumsum(np.random.default_rng(3).normal(size=400)).astype(np.float32)
+    # the same bytes as the chunk HDF5's own filter pipeline stores (zlib at the dataset's level, same zlib;
+    # HDF5's own shuffle against the compiled one of 4- and 8-byte elements and numpy's copy of 2-byte ones)
+    data = (1e3 * np.cumsum(np.random.default_rng(3).normal(size=400))).astype(dtype)
     filters = dict(compression="gzip", compression_opts=level, shuffle=shuffle)
     with ThreadPoolExecutor(2) as pool, h5py.File(tmp_path / "a.h5", "w") as f:
-        ours = f.create_dataset("ours", shape=(400,), dtype=np.float32, chunks=(100,), **filters)
-        hdf5 = f.create_dataset("hdf5", shape=(400,), dtype=np.float32, chunks=(100,), **filters)
+        ours = f.create_dataset("ours", shape=(400,), dtype=dtype, chunks=(100,), **filters)
+        hdf5 = f.create_dataset("hdf5", shape=(400,), dtype=dtype, chunks=(100,), **filters)
         write_1d(ours, 0, data, pool)
         hdf5[:] = data
         for s in (0, 100, 200, 300):

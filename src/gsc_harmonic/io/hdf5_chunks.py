@@ -31,6 +31,7 @@ from __future__ import annotations
 import zlib
 from concurrent.futures import Executor
 
+import numba
 import numpy as np
 from isal import isal_zlib
 from numpy.typing import NDArray
@@ -67,6 +68,33 @@ def chunk_pipeline(ds) -> tuple[bool, int | None] | None:
 ISAL_LEVELS = (0, 1, 2, 3)
 
 
+@numba.njit(nogil=True, cache=True)
+def _shuffle_words(words, out):
+    """Byte j of every word, j = 0 ... itemsize - 1 in turn (little-endian words, as read from memory)."""
+    n = words.shape[0]
+    for j in range(words.itemsize):  # one byte plane per pass: the inner loop vectorises
+        shift = 8 * j
+        plane = out[j * n:(j + 1) * n]
+        for i in range(n):
+            plane[i] = (words[i] >> shift) & 0xFF
+
+
+def _shuffled(raw: NDArray) -> NDArray[np.uint8]:
+    """HDF5's shuffle filter of a contiguous array: its bytes reordered byte plane by byte plane.
+
+    4- and 8-byte elements in compiled passes over their words, one per byte plane; numpy's
+    transposed copy of the (n, itemsize) byte view, a strided gather, took 1.2 against 0.5 ns per
+    float32 element and 2.4 against 1.1-1.3 per 8-byte one (ad hoc, 117,000 elements, one thread,
+    docs/performance.md).  Other sizes, and a big-endian machine, take that copy.
+    """
+    if raw.itemsize in (4, 8) and np.little_endian:
+        words = raw.view(np.uint32 if raw.itemsize == 4 else np.uint64)
+        out = np.empty(raw.nbytes, dtype=np.uint8)
+        _shuffle_words(words, out)
+        return out
+    return np.ascontiguousarray(raw.view(np.uint8).reshape(-1, raw.itemsize).T)
+
+
 def _encode(block: NDArray, dtype: np.dtype, shuffle: bool, level: int | None, out: NDArray | None = None,
             isal_level: int | None = None):
     """The stored bytes of one whole chunk: ``block`` cast to ``dtype``, [shuffled,] [deflated].
@@ -81,7 +109,7 @@ def _encode(block: NDArray, dtype: np.dtype, shuffle: bool, level: int | None, o
     if level is None:
         return raw
     if shuffle and raw.itemsize > 1:
-        raw = np.ascontiguousarray(raw.view(np.uint8).reshape(-1, raw.itemsize).T)
+        raw = _shuffled(raw)
     return zlib.compress(raw, level) if isal_level is None else isal_zlib.compress(raw, isal_level)
 
 
