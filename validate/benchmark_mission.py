@@ -33,8 +33,8 @@ Parts (``--only`` picks some):
 * ``threads``: samples/s of the reuse-off path with 1 and 2 threads (``--thread-days``).
 * ``length``: samples/s and peak RSS against mission length (``--lengths`` days).
 * ``tod_sizes`` (not in the default set): stored bytes of each region's float32 TOD, gzip (with shuffle;
-  the writer's ISA-L streams) against none, for the ratio's four cases (32.5, 32.51, 32.5123 Hz stepped, 32.5 Hz continuous),
-  ``--sizes-days`` of one detector: how much the time line's repetition lets gzip save.
+  the writer's ISA-L streams) against none, for the ratio's four cases (32.5, 32.51, 32.5123 Hz stepped,
+  32.5 Hz continuous), ``--sizes-days`` of one detector: how much the time line's repetition lets gzip save.
 
 Outputs go under ``--tmp`` (default a fresh directory in /tmp) and are deleted afterwards
 unless ``--keep``.

@@ -12,7 +12,8 @@ ns per sample (median and fastest of ``--repeats`` files):
 
 * ``hdf5_cast``: ``ds[k0:k1] = values`` with the float64 array (HDF5 converts it);
 * ``write_1d``: the package's writer, which casts with numpy first where HDF5 would convert
-  (and compresses gzip's whole chunks on two threads).
+  (and compresses gzip's whole chunks on two threads, with zlib here; the mission passes an ISA-L
+  level, whose deflate ``benchmark_tod_compression.py`` times).
 
 Both files are read back and compared with numpy's cast before any timing is kept (they agree
 bit for bit on normal values).  The files go to ``--tmp`` (default: the system's temporary
