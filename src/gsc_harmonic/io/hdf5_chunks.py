@@ -3,10 +3,10 @@
 HDF5 runs its filter pipeline (shuffle, deflate) on the calling thread, so
 writing a compressed time line occupies one core while the others wait.  For
 the whole HDF5 chunks a write covers, :func:`write_1d` does the pipeline's work
-itself on a thread pool (numpy's byte shuffle and :func:`zlib.compress` both
-release the GIL) and stores the results with ``write_direct_chunk``; the file
-is the one HDF5 would have written, read back by any HDF5 reader through the
-dataset's own filters.  A chunked dataset without filters takes the same path
+itself on a thread pool (the compiled byte shuffle, :func:`zlib.compress` and
+ISA-L's compress release the GIL) and stores the results with
+``write_direct_chunk``; with zlib the file is the one HDF5 would have written,
+read back by any HDF5 reader through the dataset's own filters.  A chunked dataset without filters takes the same path
 with the chunk's bytes as they are (on the calling thread), past HDF5's chunk
 cache and its element-wise type conversion: a float64 time line into a float32
 dataset took 2.1 instead of 2.9 ns per sample (``validate/benchmark_tod_write.py``).
