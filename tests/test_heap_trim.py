@@ -47,7 +47,10 @@ def test_repeated_calls_fault_no_pages_in_with_the_engines_limit():
     # first; a limit of 0 GiB returns the freed heap at every free, and each call faulted 2.4e-3 pages per
     # sample back in (its output and index arrays, ~12 bytes per sample, in 4 KiB pages: ~3e-3).
     # Thresholds: under 1e-4 (a twenty-fourth of that) and over 1e-3 (2.4x below it); the counts are
-    # the allocator's, not the machine's load.
+    # the allocator's, not the machine's load.  At this small engine the C library's own default
+    # (heap_trim_gib=None) faults none either (at the preset's configured lmax / kmax it faults every
+    # call: validate/benchmark_heap_trim.py), so that the engine sets its limit at all is checked by
+    # test_engine_passes_its_limit_on_and_none_leaves_the_allocator, not here.
     kept = _faults_per_sample("default")
     returned = _faults_per_sample("0")
     assert kept < 1e-4, kept
