@@ -151,6 +151,25 @@ def test_fold_with_stats_says_nan_and_refuses_a_wrong_fold():
         fold_with_stats(np.zeros(24), (2, 4, 4))
 
 
+@pytest.mark.parametrize("what", ["sums_columns", "sums_rows", "short_stream", "hits_2d"])
+def test_mismatched_shapes_are_refused_before_any_addition(stream, what):
+    # the compiled pass indexes sums, hits and the streams unchecked: a wrong shape must be refused by name,
+    # not read or written past an array's end, and nothing is added
+    pix, v, npix = stream
+    sums, hits, streams = np.zeros((2, npix)), np.zeros(npix, dtype=np.int64), [v, 2.0 * v]
+    if what == "sums_columns":
+        sums = np.zeros((2, npix // 2))
+    elif what == "sums_rows":
+        sums = np.zeros((1, npix))
+    elif what == "short_stream":
+        streams = [v, v[:-1]]
+    else:
+        hits = np.zeros((1, npix), dtype=np.int64)
+    with pytest.raises(ValueError, match="add_streams_at_pixels: .*(sums has shape|must be 1-D)"):
+        add_streams_at_pixels(pix, streams, sums, hits)
+    assert not sums.any() and not hits.any()
+
+
 def test_runs_of_a_pixel_and_revisits_keep_bincounts_bits():
     # long runs in one pixel (a slow scan at low nside), pixels revisited after others, a run at the very
     # end, single samples: each run is summed in registers from the pixel's sum so far

@@ -145,7 +145,9 @@ def write_1d(ds, k0: int, data: NDArray, pool: Executor | None = None, isal_leve
         Threads for the compression; ``None``: a compressed dataset is written the ordinary way.
     isal_level : int, optional
         Deflate the whole chunks with ISA-L at this level (0 ... 3, module docstring) instead of
-        zlib at the dataset's level; the partial chunks at the ends stay HDF5's own.
+        zlib at the dataset's level; the partial chunks at the ends stay HDF5's own.  It takes
+        effect on the ``pool`` path only: without one, or for a dataset without deflate, the level
+        is checked and the data written as above.
     """
     if isal_level is not None and isal_level not in ISAL_LEVELS:
         raise ValueError(f"write_1d: isal_level = {isal_level!r} must be one of {ISAL_LEVELS} or None")

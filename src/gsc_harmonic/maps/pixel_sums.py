@@ -65,9 +65,18 @@ def add_streams_at_pixels(bins: NDArray[np.integer], streams, sums: NDArray[np.f
     unless they share a dtype, only where they are not already).
 
     Raises ValueError, naming the sample, for a bin outside [0, len(hits)) (the sums and hits then
-    hold the samples before it).
+    hold the samples before it), and, before any addition, for arrays whose shapes do not match
+    (``sums`` (len(streams), len(hits)), every stream as long as ``bins``): the compiled pass does
+    not check its indices.
     """
     streams = [np.asarray(v) for v in streams]
+    n = np.shape(bins)[0]
+    if np.ndim(bins) != 1 or np.ndim(hits) != 1 or any(v.shape != (n,) for v in streams):
+        raise ValueError(f"add_streams_at_pixels: bins {np.shape(bins)}, hits {np.shape(hits)} and every stream "
+                         f"{[v.shape for v in streams]} must be 1-D, the streams as long as bins")
+    if streams and np.shape(sums) != (len(streams), hits.shape[0]):
+        raise ValueError(f"add_streams_at_pixels: sums has shape {np.shape(sums)}, needs "
+                         f"{(len(streams), hits.shape[0])} (streams, pixels of hits)")
     dtypes = {v.dtype for v in streams}
     dtype = dtypes.pop() if len(dtypes) == 1 else np.float64
     # one array type for all (dtype and layout): the kernel indexes them as one tuple; no copy when they are
